@@ -41,15 +41,9 @@ def test_intact_anterior_translation_in_cadaver_range(at_30):
     assert row["ligament.ACLam.force"] + row["ligament.ACLpl.force"] > 20.0  # ACL engaged
 
 
-def test_acl_deficiency_adds_anterior_translation(at_30):
-    intact, acl = at_30["intact"][0], at_30["acl_deficient"][0]
-    assert acl - intact > 2e-3                     # measured 2.4 mm
-
-
-@pytest.mark.xfail(strict=True, reason="the parametric knee's secondary restraints take over "
-                   "too soon: ACL section adds 2.4 mm at 30°, short of the ≥ 3 mm of ACL-"
-                   "disrupted knees (Daniel et al. 1985); ligament calibration (issue 4)")
 def test_acl_deficiency_adds_several_millimetres(at_30):
+    """Measured: intact 3.1 mm, ACL-deficient 7.3 mm (+4.1 mm; the dMCL, MCL and ALS take
+    over). Side-to-side differences ≥ 3 mm mark ACL disruption (Daniel et al. 1985)."""
     assert at_30["acl_deficient"][0] - at_30["intact"][0] >= 3e-3
 
 

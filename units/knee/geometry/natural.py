@@ -713,27 +713,34 @@ FEMUR_LANDMARKS: dict[str, tuple[tuple[float, float, float], str]] = {
                           "posterior to the medial epicondyle (≈ as recalled)"),
     "LCL_femur": ((-3.1, 4.4, 40.0), f"{LAPRADE_LATERAL}: 1.4 mm proximal, 3.1 mm posterior to "
                   "the lateral epicondyle (≈ as recalled)"),
-    "popliteus_femur": ((10.0, -9.0, 36.0), f"{LAPRADE_LATERAL}: 18.5 mm anterior(-distal) to "
-                        "the FCL attachment, in the popliteal sulcus (≈)"),
+    "popliteus_femur": ((1.4, -4.5, 36.0), f"{LENHART}, lenhart2015.osim: mean of PFL1-5 "
+                        f"relative to the flexion axis (x, y); {LAPRADE_LATERAL}: popliteus "
+                        "attachment anterior-distal to the FCL, in the popliteal sulcus"),
     "ALS_femur": ((1.0, 3.0, 40.0), f"{CLAES}: lateral epicondyle prominence, slightly anterior "
                   "to the LCL origin (≈)"),
-    "sMCL_femur": ((-4.8, 7.2, -43.0), f"{LAPRADE_MEDIAL}: 3.2 mm proximal, 4.8 mm posterior "
-                   "to the medial epicondyle (≈ as recalled)"),
-    "dMCL_femur": ((-4.8, -5.4, -41.0), f"{LAPRADE_MEDIAL}: meniscofemoral part 12.6 mm distal "
-                   "and deep to the sMCL femoral attachment (≈ as recalled)"),
+    "sMCL_femur": ((2.1, 12.2, -43.0), f"{LENHART}, lenhart2015.osim: mean of MCLs1-6 relative "
+                   f"to the flexion axis (x, y); {LAPRADE_MEDIAL}: proximal to the medial "
+                   "epicondyle"),
+    "dMCL_femur": ((1.0, 1.7, -41.0), f"{LENHART}, lenhart2015.osim: mean of MCLd1-5 relative "
+                   f"to the flexion axis (x, y); {LAPRADE_MEDIAL}: distal and deep to the sMCL"),
     "POL_femur": ((-14.7, 8.9, -41.0), f"{LAPRADE_MEDIAL}: 7.7 mm distal, 6.4 mm posterior to "
-                  "the adductor tubercle (≈ as recalled)"),
+                  "the adductor tubercle (≈ as recalled); tight in extension, slack in flexion "
+                  "(Lenhart's MCLp straight-line points lengthen 27% by 90°: they rely on a wrap "
+                  "surface we do not model)"),
     "MPFL_femur": ((-8.8, 14.6, -43.0), f"{LAPRADE_MEDIAL}: 10.6 mm proximal, 8.8 mm "
                    f"posterior to the medial epicondyle (≈); {AMIS_MPFL}"),
     "LPFL_femur": ((4.0, 6.0, 41.0), "≈ lateral epicondyle, anterior-proximal (as the lPFL of "
                    "OpenSim-JAM's knee models)"),
-    "ACLam_femur": ((-8.0, 4.0, 12.0), f"{PETERSEN}: medial wall of the lateral condyle, AM "
-                    "bundle posterior-proximal in extension (≈)"),
-    "ACLpl_femur": ((-3.0, -4.0, 13.0), f"{PETERSEN}: PL bundle anterior-distal of AM in "
-                    "extension (≈)"),
+    "ACLam_femur": ((0.0, 2.2, 12.0), f"{LENHART}, OpenSim-JAM lenhart2015.osim: mean of ACLam1-6 "
+                    "relative to the flexion axis (x, y; z from this notch); near the axis, so "
+                    f"the AM bundle is nearly isometric in flexion; {PETERSEN}: AM proximal in "
+                    "extension"),
+    "ACLpl_femur": ((-2.3, -2.3, 13.0), f"{LENHART}, lenhart2015.osim: mean of ACLpl1-6 "
+                    f"relative to the flexion axis (x, y); {PETERSEN}: PL distal of AM"),
     "PCLal_femur": ((6.0, -5.0, -12.0), f"{EDWARDS}: lateral wall of the medial condyle, AL "
                     "bundle anterior-proximal (≈)"),
-    "PCLpm_femur": ((-2.0, -8.0, -14.0), f"{EDWARDS}: PM bundle posterior-distal of AL (≈)"),
+    "PCLpm_femur": ((4.0, -7.1, -14.0), f"{LENHART}, lenhart2015.osim: mean of PCLpm1-5 "
+                    f"relative to the flexion axis (x, y); {EDWARDS}: PM distal of AL"),
     "PCAPm_femur": ((-16.0, 24.0, -22.0), "≈ posterior femur above the medial condylar "
                     "cartilage (capsular attachment)"),
     "PCAPl_femur": ((-16.0, 24.0, 22.0), "≈ as PCAPm, lateral"),

@@ -26,7 +26,9 @@ fibres:
 - ALS (anterolateral structure): stiffness 41.9 ± 25.7 N/mm (Helito et al. 2016, tensile
   test of the isolated anterolateral ligament, 14 knees) times the ligament length
   33.08 mm (Zens et al. 2015) gives k = 1386 N per unit strain. No published reference strain
-  was found; 0 (just taut in the reference pose) is a kneecosim assumption.
+  was found; −0.10 (slack at the neutral pose: the ligament is lax near extension and engaged
+  by internal rotation in flexion, Dodds 2014, Parsons 2015) is a kneecosim choice, measured
+  on the embedded knee (see the value's note).
 - quadriceps_tendon: Staubli et al. (1999) give, for 10-mm wide full-thickness central
   strips, cross-sectional area 64.6 mm², ultimate stress 33.6 N/mm² and strain at failure
   11.2 %; the abstract gives no stiffness or modulus, so k = σ_u A/ε_u = 19 380 N per unit
@@ -110,6 +112,7 @@ _MEDIAL = (0, 2, 4, 6)          # pCAP1, 3, 5, 7: femoral attachment medial (z <
 _LATERAL = (1, 3, 5, 7)         # pCAP2, 4, 6, 8
 
 _ALS_K = 41.9 * 33.08           # N/mm × mm = N per unit strain
+_ALS_EPS = -0.10
 _QT_K = 33.6 * 64.6 / 0.112     # N/mm² × mm² / 1 = N per unit strain
 
 BUNDLES: dict[str, BundleParameters] = {
@@ -174,12 +177,18 @@ BUNDLES: dict[str, BundleParameters] = {
         _spread(0.0, 0.02, 6), "source gives 0-0.02; spread linearly in fibre order "
         "(kneecosim choice)"),
     "ALS": BundleParameters(
-        n_fibers=1, stiffness=(_ALS_K,), reference_strain=(0.0,), slack_length=None,
+        n_fibers=1, stiffness=(_ALS_K,), reference_strain=(_ALS_EPS,), slack_length=None,
         transition_strain=TRANSITION_STRAIN, damping=DAMPING,
         info=_common_info(
             _ALS_K, None,
-            "kneecosim assumption: no published ALS reference strain found (0 = just taut "
-            "in the reference pose)", "single placeholder fibre",
+            "kneecosim assumption (no published ALS reference strain found): the anterolateral "
+            "ligament is lax near extension and engaged by internal rotation in flexion "
+            "(Dodds AL et al. 2014 Bone Joint J 96-B:325-331; Parsons EM et al. 2015 Am J "
+            "Sports Med 43:669-674), so it is set slack at the neutral pose",
+            "-0.10 measured on the embedded knee: slack along the unloaded passive path to "
+            "≈ 50°, taut by 60° and under an internal torque; 0 (taut at neutral) held the "
+            "screw-home to 7° at 90° and made it the main restraint of the ACL-deficient "
+            "drawer at 30°",
             k_source="Helito et al. 2016 (stiffness 41.9 ± 25.7 N/mm) × Zens et al. 2015 "
                      "(length 33.08 mm): not in Lenhart 2015",
             k_note=f"SD = 25.7 N/mm × 33.08 mm; {_BOUND}", k_sd=25.7 * 33.08,
