@@ -67,8 +67,8 @@ def _face_data(vertices: np.ndarray, faces: np.ndarray) -> tuple[np.ndarray, np.
 def test_149_fibres_in_the_expected_bundles(dm: KneeModel) -> None:
     assert len(dm.fibers) == 149
     assert Counter(f.bundle for f in dm.fibers) == {
-        "PT": 30, "MCLs": 20, "lPFL": 15, "mPFL": 15, "MCLd": 10, "PCLal": 10, "PCLpm": 10,
-        "LCL": 10, "pMC": 10, "PFL": 10, "pCAP": 8, "ITB_r": 1}
+        "patellar_tendon": 30, "MCL": 20, "LPFL": 15, "MPFL": 15, "dMCL": 10, "PCLal": 10,
+        "PCLpm": 10, "LCL": 10, "pMC": 10, "PFL": 10, "pCAP": 8, "ITB_r": 1}
     for f in dm.fibers:
         assert f.stiffness > 0 and f.slack_length > 0, f.name
         # DM.osim sets neither, so OpenSim's defaults apply

@@ -54,6 +54,7 @@ from pathlib import Path
 import numpy as np
 
 from units.knee.kinematics import rotation_x, rotation_y, rotation_z
+from units.knee.ligaments import LENHART_BUNDLES
 from units.knee.model import (Body, ContactPair, Fiber, Frame, KneeModel, MusclePath, Surface,
                               WrapCylinder)
 
@@ -716,8 +717,11 @@ def _fibers(doc: _Osim, to_role: _ToRole) -> list[Fiber]:
         wraps = _wraps(el)
         if wraps:
             notes.append("wraps over " + ", ".join(wraps) + " (not represented)")
+        prefix = name.rstrip("0123456789")
         fibers.append(Fiber(
-            bundle=name.rstrip("0123456789"), name=name,
+            # the field's names (Lenhart 2015's) become ours, so the patellar tendon drives
+            # the patellar_tendon outputs; others (DM's pMC, ITB) keep theirs
+            bundle=LENHART_BUNDLES.get(prefix, prefix), name=name,
             origin_body=points[0][0], origin=points[0][1],
             insertion_body=points[-1][0], insertion=points[-1][1],
             stiffness=_float(el, "linear_stiffness", None, where),
@@ -849,3 +853,36 @@ def grand_challenge_gait_pose(row: Mapping[str, float]) -> np.ndarray:
     R = (rotation_x(-row["knee_flex_r"]) @ rotation_y(-row["knee_add_r"])
          @ rotation_z(row["knee_rot_r"]))
     return _xform(R, np.array([row["knee_ant_r"], row["knee_sup_r"], row["knee_lat_r"]]))
+
+
+def grand_challenge_gait_table(gait: Path, osim: Path, cycle_duration: float,
+                               side: str = "right"):
+    """``Fluoroscopic_Gait_Data.sto`` as a table of our Grood & Suntay tibiofemoral
+    coordinates of DM's anatomical (body) frames, columns ``tf.flexion`` … ``tf.superior``
+    (rad, m), over time in seconds (its percent of cycle × ``cycle_duration`` / 100): what a
+    scenario prescribes to the imported DM knee. Each row is posed with
+    ``grand_challenge_gait_pose`` and DM.osim's implant frames (evidence there)."""
+    from units.knee.kinematics import tf_coordinates
+
+    from ..tables import RawTable, read_sto
+    if not cycle_duration > 0.0:
+        raise ValueError(f"{gait.name}: cycle_duration must be positive, got {cycle_duration}")
+    raw = read_sto(gait)
+    frames = read_jam_frames(osim)
+    X_fi = frames["/bodyset/femur_r/femur_implant"][1]
+    X_ti = frames["/bodyset/tibia_r/tibia_implant"][1]
+    bodies = read_jam_model(osim).bodies
+    f_frame, t_frame = bodies["femur"].frame, bodies["tibia"].frame
+    f_R, f_o = np.asarray(f_frame.R, float), np.asarray(f_frame.origin, float)
+    t_R, t_o = np.asarray(t_frame.R, float), np.asarray(t_frame.origin, float)
+    rows = []
+    for i in range(raw.time.size):
+        row = {name: float(col[i]) for name, col in raw.columns.items()}
+        X = X_fi @ _inv(grand_challenge_gait_pose(row)) @ _inv(X_ti)   # tibia in femur
+        rows.append(tf_coordinates(f_R, f_o, X[:3, :3] @ t_R, _apply(X, t_o[None])[0], side))
+    q = np.array(rows)
+    names = ("tf.flexion", "tf.varus", "tf.internal", "tf.lateral", "tf.anterior", "tf.superior")
+    return RawTable(raw.time * cycle_duration / 100.0,
+                    {n: q[:, k] for k, n in enumerate(names)},
+                    {n: ("rad" if k < 3 else "m") for k, n in enumerate(names)},
+                    str(gait), {})
