@@ -121,6 +121,49 @@ def cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from .report import write_report
+    output = Path(args.output)
+    summary = write_report([Path(r) for r in args.results], output,
+                           Path(args.measured) if args.measured else None, x=args.x)
+    for name in [*summary["figures"], "summary.md", "summary.json"]:
+        print(output / name)
+    for skipped in summary["skipped"]:
+        print(f"skipped {skipped['figure']}: {skipped['reason']}")
+    return EXIT_OK
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from .calibrate import CalibrationFailed, calibrate
+    from .scenario import find_scenario
+    if args.scheduler and args.workers is not None:
+        raise ValueError("--scheduler and --workers: give one (the cluster at ADDRESS has "
+                         "its own workers)")
+    update, close = _progress(args.quiet, "evaluations")
+    try:
+        result = calibrate(find_scenario(args.scenario), args.targets, args.params,
+                           args.output, workers=2 if args.workers is None else args.workers,
+                           scheduler=args.scheduler, log=args.log, name=args.name,
+                           progress=update)
+    except CalibrationFailed as exc:
+        close()
+        print(f"kneecosim: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    except KeyboardInterrupt:
+        close()
+        print("\nkneecosim: interrupted; the finished evaluations are in the log: the same "
+              "command resumes from them", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    close()
+    for parameter, value in result.parameters.items():
+        print(f"{parameter} = {value:.6g}")
+    print(f"cost {result.cost:.4g} after {result.evaluations} evaluations ({result.computed} "
+          f"run, {result.reused} reused, {result.failed} failed)")
+    for key in ("set", "fit_md", "fit_json", "log"):
+        print(result.files[key])
+    return EXIT_OK
+
+
 def cmd_export_ssp(args: argparse.Namespace) -> int:
     from .scenario import find_scenario, load_scenario
     from .ssp import export_ssp
@@ -207,6 +250,33 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("-o", "--output", required=True, help="PNG file")
     q.add_argument("--x", default="time", help="variable on the x axis (default time)")
     q.set_defaults(func=cmd_plot)
+
+    q = sub.add_parser("report", help="the knee's standard figures and a summary table of "
+                                      "results files, optionally against measured data")
+    q.add_argument("results", nargs="+", help="results files (HDF5), overlaid")
+    q.add_argument("-o", "--output", required=True, help="output folder")
+    q.add_argument("--measured", help="HDF5 file of measured signals, same layout as results: "
+                                      "RMS difference of every variable in both")
+    q.add_argument("--x", choices=("flexion", "time"), default="flexion",
+                   help="x axis: TF flexion (default) or time")
+    q.set_defaults(func=cmd_report)
+
+    q = sub.add_parser("calibrate", help="fit knee parameters of a laxity scenario to "
+                                         "measured load-displacement points")
+    q.add_argument("scenario", help="laxity scenario file or name")
+    q.add_argument("--targets", required=True,
+                   help="CSV angle,test,load,displacement (deg, name, N or N.m, mm or deg)")
+    q.add_argument("--params", required=True,
+                   help="YAML: parameters {INSTANCE.PARAMETER: {min, max}}, optional optimizer")
+    q.add_argument("-o", "--output", help="output folder (default results/NAME)")
+    q.add_argument("--scheduler", metavar="ADDRESS", help="evaluate on this Dask cluster")
+    q.add_argument("--workers", type=int, help="local worker processes (default 2; 0: "
+                                               "in-process, no Dask)")
+    q.add_argument("--log", help="HDF5 log of every evaluation, resumed when it exists "
+                                 "(default OUTPUT/evaluations.h5)")
+    q.add_argument("--name", help="name of the calibrated set (default Calibrated<YYYYMMDD>)")
+    q.add_argument("--quiet", action="store_true", help="no progress bar")
+    q.set_defaults(func=cmd_calibrate)
 
     q = sub.add_parser("export-ssp", help="write an SSP 1.0 package of a scenario")
     q.add_argument("scenario")

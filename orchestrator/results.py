@@ -55,9 +55,14 @@ class Recorder:
 
     def __init__(self, path: Path | str, variables: list[tuple[str, str]], *,
                  metadata: dict[str, Any] | None = None, every: int = 1,
-                 flush_every: int = 1000, flush_seconds: float = 1.0) -> None:
+                 flush_every: int = 1000, flush_seconds: float = 1.0,
+                 pressure: list[tuple[str, str]] = ()) -> None:
         self.path = Path(path)
         self.variables = list(variables)
+        # per-face pressure maps (instance, pair): a row of Pa per recorded sample, read from
+        # the in-process unit's pressure_map(pair); the face centroids once
+        self.pressure = list(pressure)
+        self._maps: dict[tuple[str, str], list[np.ndarray]] = {key: [] for key in self.pressure}
         self.metadata = dict(metadata or {})
         self.every = max(1, int(every))
         self.flush_every, self.flush_seconds = flush_every, flush_seconds
@@ -95,6 +100,20 @@ class Recorder:
         self._times.append(execution.time(n))
         self._rows.append(np.fromiter(
             (execution.value(i, v) for i, v in self.variables), float, len(self.variables)))
+        for instance, pair in self.pressure:
+            centroids, pressure = execution.simulators[instance].unit.pressure_map(pair)
+            name = f"{instance}/pressure.{pair}"
+            if name not in self._file:
+                maps = self._file.create_dataset(
+                    name, shape=(0, pressure.size), maxshape=(None, pressure.size),
+                    dtype="f4", chunks=(16, pressure.size), compression="gzip")
+                maps.attrs["unit"] = "Pa"
+                maps.attrs["description"] = (f"contact pressure on each face of the {pair} "
+                                             "pair's casting surface, one row per sample")
+                where = self._file.create_dataset(f"{name}.centroids", data=centroids)
+                where.attrs["unit"] = "m"
+                where.attrs["description"] = "face centroids, casting body frame"
+            self._maps[instance, pair].append(pressure)
         if len(self._rows) >= self.flush_every or \
                 wallclock.monotonic() - self._last_flush > self.flush_seconds:
             self.flush()
@@ -135,6 +154,11 @@ class Recorder:
             ds = f[f"{instance}/{variable}"]
             ds.resize((start + k,))
             ds[start:] = block[:, j]
+        for (instance, pair), rows in self._maps.items():
+            maps = f[f"{instance}/pressure.{pair}"]
+            maps.resize((start + k, maps.shape[1]))
+            maps[start:] = np.vstack(rows)
+            rows.clear()
         f.attrs["stopped_at"] = self._times[-1]
         f.flush()
         self.written += k

@@ -56,7 +56,8 @@ def build_execution(scenario: Scenario, results: Path | str | None = None,
     recorder = None
     observers = list(observers)
     if results is not None:
-        recorder = Recorder(results, scenario.record, every=scenario.record_every, metadata={
+        recorder = Recorder(results, scenario.record, every=scenario.record_every,
+                            pressure=scenario.pressure, metadata={
             "scenario": scenario.resolved(), "fmu_hashes": hashes,
             "algorithm": scenario.algorithm})
         observers.insert(0, recorder)

@@ -4,6 +4,7 @@ at once with its file, line and key."""
 from __future__ import annotations
 
 import copy
+import fnmatch
 import json
 from dataclasses import dataclass, field
 from importlib import resources
@@ -25,7 +26,7 @@ from .yamlfile import Document, YamlError, load
 
 SCHEMA = json.loads(resources.files(__package__).joinpath("scenario.schema.json").read_text())
 SCENARIOS_DIR = Path(__file__).resolve().parent.parent / "scenarios"
-DEFAULT_SCENARIO = "passive_flexion"
+DEFAULT_SCENARIO = "mlr_deep_knee_bend"
 
 
 class ScenarioError(ValueError):
@@ -69,6 +70,8 @@ class Scenario:
     description: str = ""
     citations: list[str] = field(default_factory=list)
     variables: dict[str, dict[str, VariableInfo]] = field(default_factory=dict)
+    #: (instance, contact pair) whose per-face pressure is recorded (in-process units only)
+    pressure: list[tuple[str, str]] = field(default_factory=list)
 
     def resolved(self) -> dict[str, Any]:
         """The scenario as run: defaults filled in, overrides applied, paths absolute."""
@@ -88,7 +91,8 @@ class Scenario:
             "algorithm": self.algorithm, "start_time": self.start_time,
             "stop_time": self.stop_time, "step_size": self.step_size,
             "record": {"variables": [f"{i}.{v}" for i, v in self.record],
-                       "every": self.record_every},
+                       "every": self.record_every,
+                       "pressure": [f"{i}.{p}" for i, p in self.pressure]},
         }
 
 
@@ -200,8 +204,9 @@ def _resolve(path: Path, doc: Document, data: dict, overrides: list[str]) -> Sce
                             "instance; tables and instances share one namespace")
             continue
         spec = dict(spec)
-        if "file" in spec:
-            spec["file"] = str((base / spec["file"]).resolve())
+        for key in ("file", "model"):
+            if key in spec:
+                spec[key] = str((base / spec[key]).resolve())
         try:
             table_objects[name] = make_table(name, spec)
             tables[name] = spec
@@ -218,6 +223,13 @@ def _resolve(path: Path, doc: Document, data: dict, overrides: list[str]) -> Sce
         problems += _connection_problems(connections, variables, table_objects)
     start = float(data.get("start_time", 0.0))
     stop, step = float(data["stop_time"]), float(data["step_size"])
+    if not problems:
+        for c in connections:
+            table = table_objects.get(c.source.instance)
+            if table is not None:
+                hold = tables[c.source.instance].get("extrapolation") == "hold"
+                problems += [f"{c.origin}: {m}" for m in
+                             table.profile_problems(c.source.variable, start, stop, hold)]
     steps = (stop - start) / step
     if stop <= start or abs(steps - round(steps)) > 1e-9 * max(1.0, steps):
         problems.append(f"{doc.where(('stop_time',))}: stop_time - start_time = "
@@ -236,16 +248,57 @@ def _resolve(path: Path, doc: Document, data: dict, overrides: list[str]) -> Sce
                         f"once: {', '.join(data['units'])}")
     record_spec = data.get("record") or {}
     record = _record(record_spec.get("variables", "all"), variables, doc, problems)
+    pressure = []
+    for k, text in enumerate(record_spec.get("pressure") or []):
+        end = split_endpoint(text)
+        inst = instances.get(end.instance)
+        if inst is None or inst.unit is None or inst.backend != "inprocess":
+            problems.append(f"{doc.where(('record', 'pressure', k))}: '{text}': per-face "
+                            "pressure is read from a unit run in-process (FMI 2.0 variables "
+                            f"are scalars): give instance '{end.instance}' 'backend: inprocess'")
+        else:
+            pressure.append((end.instance, end.variable))
     if problems:
         raise ScenarioError(problems)
     return Scenario(path, doc, instances, tables, connections, algorithm, start, stop, step,
                     record, int(record_spec.get("every", 1)), data.get("description", ""),
-                    list(data.get("citations") or []), variables)
+                    list(data.get("citations") or []), variables, pressure)
+
+
+def _parameter_file(spec: dict, base: Path, doc: Document,
+                    where: tuple) -> tuple[dict[str, Any], dict[str, str]]:
+    """The ``parameters`` of the instance's ``parameter_file`` (a named set, such as one
+    ``kneecosim calibrate`` writes), and where each is written; its other top-level keys
+    (name, fit, provenance) describe the set and are not read."""
+    if "parameter_file" not in spec:
+        return {}, {}
+    path = base / spec["parameter_file"]
+    try:
+        pdoc = load(path)
+    except YamlError as exc:
+        raise ScenarioError([f"{doc.where((*where, 'parameter_file'))}: {exc}"]) from None
+    values = pdoc.data.get("parameters") if isinstance(pdoc.data, dict) else None
+    if not isinstance(values, dict):
+        raise ScenarioError([f"{pdoc.where(('parameters',))}: a parameter file needs a "
+                             "mapping 'parameters:' of parameter names to values (used by "
+                             f"{doc.where((*where, 'parameter_file'))})"])
+    bad = [f"{pdoc.where(('parameters', key))}: expected a number, string or boolean, got "
+           f"{type(value).__name__} {value!r}" for key, value in values.items()
+           if not isinstance(value, (int, float, str, bool))]
+    if bad:
+        raise ScenarioError(bad)
+    return values, {key: pdoc.where(("parameters", key)) for key in values}
 
 
 def _instance(name: str, spec: dict, base: Path, doc: Document,
               where: tuple) -> tuple[InstanceSpec, dict[str, VariableInfo]]:
-    params = dict(spec.get("parameters") or {})
+    own = spec.get("parameters") or {}
+    from_file, origin = _parameter_file(spec, base, doc, where)
+    params = {**from_file, **own}        # the scenario's own values (and --set) win
+
+    def at(key: str) -> str:
+        return doc.where((*where, "parameters", key)) if key in own else origin[key]
+
     structure = dict(spec.get("structure") or {})
     if "unit" in spec:
         try:
@@ -271,8 +324,7 @@ def _instance(name: str, spec: dict, base: Path, doc: Document,
                     continue
                 resolved[key] = declaration.parameter(key).check(value)
             except ParameterError as exc:
-                problems.append(f"{doc.where((*where, 'parameters', key))}: instance "
-                                f"'{name}' (unit {spec['unit']}): {exc}")
+                problems.append(f"{at(key)}: instance '{name}' (unit {spec['unit']}): {exc}")
         if problems:
             raise ScenarioError(problems)
         inst = InstanceSpec(name, spec["unit"], None, structure, resolved,
@@ -296,23 +348,37 @@ def _instance(name: str, spec: dict, base: Path, doc: Document,
     for key, value in params.items():
         info = table.get(key)
         if info is None or info.causality not in ("parameter", "input"):
-            problems.append(f"{doc.where((*where, 'parameters', key))}: {fmu.name} has no "
-                            f"parameter or input '{key}'")
+            problems.append(f"{at(key)}: {fmu.name} has no parameter or input '{key}'")
         elif isinstance(value, (int, float)) and not isinstance(value, bool) and (
                 (info.min is not None and value < info.min)
                 or (info.max is not None and value > info.max)):
-            problems.append(f"{doc.where((*where, 'parameters', key))}: {key} = {value} is "
-                            f"outside [{info.min}, {info.max}] declared by {fmu.name}")
+            problems.append(f"{at(key)}: {key} = {value} is outside [{info.min}, "
+                            f"{info.max}] declared by {fmu.name}")
     if problems:
         raise ScenarioError(problems)
     return InstanceSpec(name, None, fmu, {}, params, int(spec.get("decimation", 1))), table
+
+
+def _grand_challenge_gait(spec: dict[str, Any]) -> Any:
+    from .importers.opensim_jam import grand_challenge_gait_table
+    if "model" not in spec:
+        raise ValueError("importer grand_challenge_gait needs 'model' (DM.osim: its implant "
+                         "frames turn the file's poses into Grood & Suntay coordinates)")
+    return grand_challenge_gait_table(Path(spec["file"]), Path(spec["model"]),
+                                      float(spec.get("cycle_duration", 1.2)))
+
+
+#: tables made by reading another tool's data (``importer:`` in a scenario's table)
+TABLE_IMPORTERS = {"grand_challenge_gait": _grand_challenge_gait}
 
 
 def make_table(name: str, spec: dict[str, Any]) -> Any:
     import numpy as np
 
     from .tables import RawTable, Table, read_table
-    if "file" in spec:
+    if "importer" in spec:
+        raw = TABLE_IMPORTERS[spec["importer"]](spec)
+    elif "file" in spec:
         options = {"group": spec["group"]} if "group" in spec else {}
         raw = read_table(spec["file"], spec.get("format"), **options)
     else:
@@ -359,6 +425,15 @@ def _record(spec: Any, variables: dict[str, dict[str, VariableInfo]], doc: Docum
     record = []
     for k, text in enumerate(spec):
         end = split_endpoint(text)
+        if "*" in end.variable and end.instance in variables:
+            # a pattern ("knee.ligament.*.force") stands for every output it matches
+            found = [(end.instance, v) for v, info in variables[end.instance].items()
+                     if info.causality == "output" and fnmatch.fnmatchcase(v, end.variable)]
+            if not found:
+                problems.append(f"{doc.where(('record', 'variables', k))}: '{text}' matches "
+                                "no output of its instance")
+            record += [r for r in found if r not in record]
+            continue
         info = variables.get(end.instance, {}).get(end.variable)
         if end.instance not in variables:
             if end.instance in doc.data.get("units", {}):

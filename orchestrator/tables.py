@@ -552,6 +552,25 @@ class Table:
 
     # ----------------------------------------------------------------- public
 
+    def profile_problems(self, column: str, start: float, stop: float,
+                         hold: bool) -> list[str]:
+        """Why ``column`` cannot drive a unit input over [start, stop] s: a gap (a missing
+        or non-finite value), or a time range shorter than the run unless ``hold`` (the
+        scenario asked for the end values to be held)."""
+        problems = []
+        values = self._data[:, self._column_index(column)]
+        bad = np.flatnonzero(~np.isfinite(values))
+        if bad.size:
+            times = ", ".join(f"{self._time[k]:g} s" for k in bad[:3])
+            more = f" and {bad.size - 3} more" if bad.size > 3 else ""
+            problems.append(f"{self._label}: column '{column}' has a gap (no finite value) "
+                            f"at t = {times}{more}")
+        if not hold and (self._t0 > start + self._slack or self._t1 < stop - self._slack):
+            problems.append(f"{self._label}: covers [{self._t0:g}, {self._t1:g}] s, shorter "
+                            f"than the run [{start:g}, {stop:g}] s; extend it, or set "
+                            "'extrapolation: hold' to hold its end values")
+        return problems
+
     @property
     def column_names(self) -> tuple[str, ...]:
         return self._names

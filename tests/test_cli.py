@@ -26,14 +26,14 @@ def kneecosim(*args: str, cwd: Path, **kwargs) -> subprocess.CompletedProcess:
 def test_plain_run_writes_results_and_a_plot(tmp_path):
     r = kneecosim("run", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
-    h5 = tmp_path / "results" / "passive_flexion.h5"
-    png = tmp_path / "results" / "passive_flexion.png"
-    assert f"results: {Path('results') / 'passive_flexion.h5'}" in r.stdout
-    assert f"plot:    {Path('results') / 'passive_flexion.png'}" in r.stdout
+    h5 = tmp_path / "results" / "mlr_deep_knee_bend.h5"
+    png = tmp_path / "results" / "mlr_deep_knee_bend.png"
+    assert f"results: {Path('results') / 'mlr_deep_knee_bend.h5'}" in r.stdout
+    assert f"plot:    {Path('results') / 'mlr_deep_knee_bend.png'}" in r.stdout
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     with h5py.File(h5) as f:
         assert f.attrs["status"] == "completed"
-        assert np.rad2deg(f["knee/tf.flexion"][-1]) > 119.0
+        assert np.rad2deg(f["knee/tf.flexion"][-1]) > 110.0     # a deep knee bend
 
 
 def test_bad_input_exits_2_with_file_and_line(tmp_path):

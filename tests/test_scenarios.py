@@ -301,7 +301,10 @@ def test_connection_to_an_output_is_refused(tmp_path):
 
 
 def test_every_shipped_scenario_validates():
+    shared = (REPO.parent / "shared" / "data").is_dir()
     for path in sorted((REPO / "scenarios").glob("*.yaml")):
+        if "shared/data" in path.read_text() and not shared:
+            continue          # tka_gait_grand_challenge reads ../shared/data when present
         load_scenario(path)
 
 

@@ -9,6 +9,10 @@ from .contract import Unit
 _UNITS: dict[str, str] = {
     "pid": "pid.controller:PIDController",
     "knee": "knee.unit:KneeUnit",
+    "mlr": "rig.mlr:MuscleLoadingRig",
+    "laxity": "rig.laxity:LaxityRig",
+    "hip_ankle": "rig.hip_ankle:HipAnkleRig",
+    "kks": "rig.kks:KansasKneeSimulator",
     "first_order": "plants.first_order:FirstOrderPlant",
     "oscillator_mass": "plants.oscillator:OscillatorMass",
     "gain": "signals.gain:Gain",

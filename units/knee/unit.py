@@ -165,6 +165,12 @@ class KneeUnit(Unit):
             Parameter("numerical_damping", 20.0, "1/s", "mass-proportional damping on the "
                       "free coordinates (settles quasi-static runs; reported as dissipated)",
                       _STD, min=0.0, max=1e5),
+            Parameter("undamped", "none", "1", "comma-separated free coordinates the "
+                      "numerical damping leaves alone: the motion a load-driven rig is about "
+                      "(e.g. tf.flexion in the MLR or the lunge), which the damping would "
+                      "otherwise resist like a viscous brace", "kneecosim (measured: with "
+                      "mass scaling 10 the default damping carried half the MLR tibia's "
+                      "weight)"),
             Parameter("time_step_safety", 0.5, "1", "fraction of the estimated critical "
                       "time step used", _STD, min=1e-3, max=1.0),
             Parameter("max_substeps", 100000, "1", "most sub-steps in one macro step", _STD,
@@ -214,7 +220,14 @@ class KneeUnit(Unit):
         ) + tuple(Port(f"ankle.force.{a}", "N", f"external force at the ankle point, "
                        f"ground {a}") for a in "xyz") + tuple(
             Port(f"ankle.moment.{a}", "N.m", f"external moment on the tibia, ground {a}")
-            for a in "xyz")
+            for a in "xyz") + tuple(
+            # follower loads: a laxity rig pushes perpendicular to the tibia whatever its pose
+            Port(f"ankle.tibial_force.{a}", "N", f"external force at the ankle point, tibial "
+                 f"{a} (x anterior, y superior, z lateral), moving with the tibia")
+            for a in "xyz") + tuple(
+            Port(f"ankle.tibial_moment.{a}", "N.m", f"external moment on the tibia about the "
+                 f"tibial {a} axis (x: valgus(+)/varus, y: external(+)/internal... see "
+                 f"tf coordinates), moving with the tibia") for a in "xyz")
         outputs = tuple(
             Port(c, "rad" if i % 6 < 3 else "m", _COORD_DOC[i]) for i, c in
             enumerate(COORDINATES)) + (
@@ -246,6 +259,8 @@ class KneeUnit(Unit):
                  "prescribed motion since the start"),
             Port("energy.dissipated", "J", "energy dissipated by damping and friction since "
                  "the start"),
+        ) + tuple(Port(f"ankle.position.{a}", "m", f"the ankle load point, ground (femur) {a}: "
+                       "where a rig's hip-ankle line ends") for a in "xyz") + (
             Port("energy.kinetic_fraction", "1", "kinetic energy of the free coordinates / "
                  "internal energy (quasi-static check: ≤ 0.05)"),
             Port("time_step", "s", "sub-step used in the last macro step"),
@@ -274,6 +289,7 @@ class KneeUnit(Unit):
         self.contacts = self._contacts(km)
         self.muscles = muscles.MuscleSet(km.muscles, {"ground": "femur"}) if km.muscles else None
         self.free = self._free_mask(p["prescribe"])
+        self.damped = self.free & self._free_mask(p["undamped"], "undamped")
         q = np.zeros(N_Q)
         for child, sl in (("tibia", slice(0, 6)), ("patella", slice(6, 12))):
             T = np.asarray(km.neutral[child])
@@ -313,7 +329,7 @@ class KneeUnit(Unit):
             if not moved:
                 return
 
-    def _free_mask(self, text: str) -> np.ndarray:
+    def _free_mask(self, text: str, parameter: str = "prescribe") -> np.ndarray:
         names = [n.strip() for n in text.split(",") if n.strip()]
         free = np.ones(N_Q, bool)
         for n in names:
@@ -323,7 +339,7 @@ class KneeUnit(Unit):
                 free[slice(0, 6) if n == "tf" else slice(6, 12)] = False
                 continue
             if n not in COORDINATES:
-                raise ParameterError(f"parameter 'prescribe': unknown coordinate '{n}'; "
+                raise ParameterError(f"parameter '{parameter}': unknown coordinate '{n}'; "
                                      f"expected {', '.join(COORDINATES)}, tf, pf or none")
             free[COORDINATES.index(n)] = False
         return free
@@ -451,6 +467,8 @@ class KneeUnit(Unit):
         ankle = tpose.point(np.array([0.0, -p["ankle_distance"], 0.0]))
         F_a = np.array([self.u[f"ankle.force.{a}"] for a in "xyz"])
         M_a = np.array([self.u[f"ankle.moment.{a}"] for a in "xyz"])
+        F_a = F_a + tpose.R @ np.array([self.u[f"ankle.tibial_force.{a}"] for a in "xyz"])
+        M_a = M_a + tpose.R @ np.array([self.u[f"ankle.tibial_moment.{a}"] for a in "xyz"])
         ext["tibia"][0] += F_a
         ext["tibia"][1] += M_a + _cross3(ankle - tpose.o, F_a)
         gravity = np.array([p["gravity.x"], p["gravity.y"], p["gravity.z"]])
@@ -460,7 +478,9 @@ class KneeUnit(Unit):
         ev.Q = self.mb.generalized_forces(poses, q, qd, total, gravity)
         ev.Q_external = _project(poses, ext) + self.mb.gravity_forces(poses, gravity)
         ev.Q_internal = _project(poses, wrench)
-        ev.damping = p["numerical_damping"] * (ev.M @ np.where(self.free, qd, 0.0))
+        damped = self.damped
+        ev.damping = np.where(damped, p["numerical_damping"]
+                              * (ev.M @ np.where(damped, qd, 0.0)), 0.0)
         ev.Q = ev.Q - ev.damping
         ev.stiffness = stiffness
         return ev
@@ -595,6 +615,10 @@ class KneeUnit(Unit):
         y["energy.dissipated"] = self.dissipated
         y["energy.kinetic_fraction"] = ke_free / ev.internal if ev.internal > 1e-12 else 0.0
         y["time_step"] = self.dt
+        tibia = ev.poses["tibia"]
+        ankle = tibia.point(np.array([0.0, -self.p["ankle_distance"], 0.0]))
+        for k, a in enumerate("xyz"):
+            y[f"ankle.position.{a}"] = float(ankle[k])
 
     def pressure_map(self, pair: str) -> tuple[np.ndarray, np.ndarray]:
         """Per-face pressure (Pa) of contact ``pair`` at the current state, with the face

@@ -1,0 +1,84 @@
+kneecosim: 1
+description: >
+  Single-leg lunge of the healthy subject of the dissertation's Ch6, load-driven: foot
+  planted, hip free, all twelve knee coordinates free. The front foot's ground reaction
+  (0.6 x the subject's 561 N, ramped in once the knee has begun to flex) is vertical, so in
+  femur axes it turns with the thigh, which inclines by 0.75 x the knee flexion (rig
+  hip_ankle). A PID controller sets the quadriceps force (split among RF, VI, VL, VM by
+  Farahmand et al. 1998) so that TF flexion follows the lunge, 0 -> 130 deg in 4.5 s (Ch6:
+  the subject reached 132 deg; the measured profile is not published: a half-cosine descent
+  stands in for it); the rig's estimate of the quadriceps force that balances the ground
+  reaction is its feedforward. Hamstrings and gastrocnemius co-contract, ramped with flexion
+  from 15 N to the dissertation's static-optimization peaks (hamstrings ≈ 750 N, split
+  evenly between SM and BF; gastrocnemius ≈ 300 N, Gmed = Glat) until the
+  static-optimization unit supplies them. Not modelled: Ch6's PID on the measured IE
+  rotation (a second controller channel driving knee.ankle.tibial_moment.y; the measurement
+  is not published, and a stand-in target of 0.2 x flexion, Ch6's reported trend, saturated
+  a 20 N.m torque under the lunge's compression) and the < 40 N medial-lateral hip load that
+  stabilised varus-valgus (IE and VV are free).
+citations:
+  - "Ali A. (2017) PhD dissertation, University of Denver, Ch6.2.4 (lunge set-up), Ch6.3 (forces)."
+  - "Farahmand F., Senavongse W., Amis A.A. (1998) J Orthop Res 16:136-143."
+units:
+  knee:
+    unit: knee
+    parameters:
+      prescribe: none
+      mass_scaling: 10.0
+      undamped: tf.flexion        # the free flexion is the motion itself
+      ankle_distance: 0.434       # the foot's load point at the ankle: shank length, de Leva 1996
+  rig:
+    unit: hip_ankle
+    parameters: {activity: lunge, ramp_start: 0.7, ramp_time: 0.6}
+  controller:
+    unit: pid
+    structure:
+      channels: {flexion: {measurement_unit: rad, output_unit: N}}
+    parameters:
+      flexion.kp: 20000.0         # N/rad: 350 N per degree, on top of the feedforward
+      flexion.ki: 100000.0
+      flexion.kd: 1000.0
+      flexion.derivative_filter_time: 0.02
+      flexion.direction: negative # flexion beyond the target needs more quadriceps force
+      flexion.output_min: 0.0
+      flexion.output_max: 12000.0
+tables:
+  profile:
+    data:
+      time: [0, 0.25, 0.5, 0.75, 1, 1.25, 1.5, 1.75, 2,
+             2.25, 2.5, 2.75, 3, 3.25, 3.5, 3.75, 4, 4.25,
+             4.5]
+      flexion: [0, 0.99, 3.92, 8.71, 15.21, 23.22, 32.5, 42.77, 53.71,
+                65, 76.29, 87.23, 97.5, 106.78, 114.79, 121.29, 126.08, 129.01,
+                130]
+      hamstrings: [15, 17.7, 25.9, 39.1, 57.1, 79.3, 105, 133.4, 163.7,
+                   195, 226.3, 256.6, 285, 310.7, 332.9, 350.9, 364.1, 372.3,
+                   375]
+      gastrocnemius: [15, 16, 19.1, 24, 30.8, 39.1, 48.8, 59.4, 70.8,
+                      82.5, 94.2, 105.6, 116.2, 125.9, 134.2, 141, 145.9, 149,
+                      150]
+    units: {flexion: deg, hamstrings: N, gastrocnemius: N}
+connections:
+  - {from: profile.flexion, to: controller.flexion.setpoint}
+  - {from: knee.tf.flexion, to: controller.flexion.measurement}
+  - {from: controller.flexion.output, to: knee.quadriceps.applied_force}
+  - {from: rig.quadriceps.feedforward, to: controller.flexion.feedforward}
+  - {from: profile.hamstrings, to: knee.muscle.SM.force}
+  - {from: profile.hamstrings, to: knee.muscle.BF.force}
+  - {from: profile.gastrocnemius, to: knee.muscle.Gmed.force}
+  - {from: profile.gastrocnemius, to: knee.muscle.Glat.force}
+  - {from: knee.ankle.position.x, to: rig.ankle.position.x}
+  - {from: knee.ankle.position.y, to: rig.ankle.position.y}
+  - {from: knee.ankle.position.z, to: rig.ankle.position.z}
+  - {from: knee.tf.flexion, to: rig.tf.flexion}
+  - {from: rig.ankle.force.x, to: knee.ankle.force.x}
+  - {from: rig.ankle.force.y, to: knee.ankle.force.y}
+  - {from: rig.ankle.force.z, to: knee.ankle.force.z}
+algorithm: {type: jacobi, extrapolation: linear}
+step_size: 0.01
+stop_time: 4.5
+record:
+  variables: [knee.tf.*, knee.pf.*, knee.quadriceps.force, knee.patellar_tendon.*,
+              knee.patellar_force_ratio, knee.contact_force_ratio, knee.contact.*,
+              knee.ligament.*.force, knee.ligament.total_tension, knee.energy.*,
+              rig.ankle.force.*, controller.flexion.error, controller.flexion.setpoint]
