@@ -26,8 +26,9 @@ DE_LEVA = ("de Leva P. (1996) Adjustments to Zatsiorsky-Seluyanov's segment iner
 
 class HipAnkleRig(Unit):
     name = "hip_ankle"
-    description = ("In-vivo hip-ankle loads at the knee's ankle point: the lunge's ground "
-                   "reaction along the ankle-hip line, or the seated extension's foot weight.")
+    description = ("In-vivo hip-ankle loads at the knee's ankle point: the lunge's vertical "
+                   "ground reaction, turning with the thigh, or the seated extension's foot "
+                   "weight.")
     parameters = (
         Parameter("activity", "lunge", "1", "which set-up", f"{ALI}, Ch6.2.4",
                   choices=("lunge", "knee_extension")),
