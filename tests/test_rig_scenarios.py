@@ -71,8 +71,8 @@ def test_mlr_pf_contact_grows_and_travels_superiorly(mlr):
 def test_mlr_cruciate_resections_change_the_knee_as_ch3_reports(mlr, tmp_path):
     """Ch3: ACL resection changed little in the inverted rig; ACL+PCL resection let the
     tibia sag posteriorly, enlarged the patellar tendon angle and raised Fc/Fq (measured:
-    tf.anterior at 90° +4.8 -> -4.2 mm, tendon angle 0.7 -> 8.5°, Fc/Fq 1.14 -> 1.22; peak
-    quadriceps 478 -> 455-500 N, its flexion 3° earlier)."""
+    tf.anterior at 90° +4.8 -> -4.0 mm, tendon angle 0.7 -> 8.3°, Fc/Fq 1.14 -> 1.22; peak
+    quadriceps 478 -> 481 (ACL) -> 498 N (ACL+PCL), its flexion 1.8° earlier)."""
     intact = mlr["intact"]
     acl, pcl = _mlr(tmp_path, "acl_deficient"), _mlr(tmp_path, "acl_pcl_deficient")
     assert abs(_at(acl, "tf.anterior", 60.0) - _at(intact, "tf.anterior", 60.0)) < 1e-3
