@@ -226,8 +226,8 @@ class KneeUnit(Unit):
                  f"{a} (x anterior, y superior, z lateral), moving with the tibia")
             for a in "xyz") + tuple(
             Port(f"ankle.tibial_moment.{a}", "N.m", f"external moment on the tibia about the "
-                 f"tibial {a} axis (x: valgus(+)/varus, y: external(+)/internal... see "
-                 f"tf coordinates), moving with the tibia") for a in "xyz")
+                 f"tibial {a} axis, moving with the tibia (right knee: +x varus, +y internal, "
+                 f"+z extension)") for a in "xyz")
         outputs = tuple(
             Port(c, "rad" if i % 6 < 3 else "m", _COORD_DOC[i]) for i, c in
             enumerate(COORDINATES)) + (
@@ -464,7 +464,7 @@ class KneeUnit(Unit):
 
         # external load at the ankle, gravity
         tpose = poses["tibia"]
-        ankle = tpose.point(np.array([0.0, -p["ankle_distance"], 0.0]))
+        ankle = ev.ankle = tpose.point(np.array([0.0, -p["ankle_distance"], 0.0]))
         F_a = np.array([self.u[f"ankle.force.{a}"] for a in "xyz"])
         M_a = np.array([self.u[f"ankle.moment.{a}"] for a in "xyz"])
         F_a = F_a + tpose.R @ np.array([self.u[f"ankle.tibial_force.{a}"] for a in "xyz"])
@@ -615,10 +615,8 @@ class KneeUnit(Unit):
         y["energy.dissipated"] = self.dissipated
         y["energy.kinetic_fraction"] = ke_free / ev.internal if ev.internal > 1e-12 else 0.0
         y["time_step"] = self.dt
-        tibia = ev.poses["tibia"]
-        ankle = tibia.point(np.array([0.0, -self.p["ankle_distance"], 0.0]))
         for k, a in enumerate("xyz"):
-            y[f"ankle.position.{a}"] = float(ankle[k])
+            y[f"ankle.position.{a}"] = float(ev.ankle[k])
 
     def pressure_map(self, pair: str) -> tuple[np.ndarray, np.ndarray]:
         """Per-face pressure (Pa) of contact ``pair`` at the current state, with the face
@@ -673,6 +671,7 @@ class _Evaluation:
     ligament_total: float = 0.0
     quadriceps: float = 0.0
     quadriceps_length: float = 0.0
+    ankle: np.ndarray = None          # the ankle load point, ground axes
     M: np.ndarray = None
     Q: np.ndarray = None
     Q_external: np.ndarray = None

@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 
 from ..contract import Parameter, Port, Unit
+from . import quadriceps_feedforward
 
 GRAVITY = 9.80665
 ALI = "Ali A. (2017) PhD dissertation, University of Denver"
@@ -81,9 +82,5 @@ class HipAnkleRig(Unit):
             force = (magnitude * math.sin(thigh), magnitude * math.cos(thigh), 0.0)
         for a, f in zip("xyz", force):
             y[f"ankle.force.{a}"] = f
-        # moment of the load on the tibia about femoral z; flexion turns the tibia about -z
-        if p["activity"] == "lunge":
-            moment_z = ankle[0] * force[1] - ankle[1] * force[0]
-            y["quadriceps.feedforward"] = max(0.0, -moment_z) / p["quadriceps_lever"]
-        else:
-            y["quadriceps.feedforward"] = 0.0
+        y["quadriceps.feedforward"] = quadriceps_feedforward(
+            ankle, force, p["quadriceps_lever"]) if p["activity"] == "lunge" else 0.0

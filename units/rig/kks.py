@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 from ..contract import Parameter, Port, Unit
+from . import quadriceps_feedforward
 
 ALI = "Ali A. (2017) PhD dissertation, University of Denver, Ch4.3.2"
 DE_LEVA = ("de Leva P. (1996) Adjustments to Zatsiorsky-Seluyanov's segment inertia "
@@ -66,6 +67,5 @@ class KansasKneeSimulator(Unit):
         y["ankle.tibial_moment.y"] = u["ankle_internal_torque"]
         y["ankle.tibial_moment.z"] = u["ankle_flexion_torque"]
         y["ankle.tibial_force.z"] = u["ankle_lateral_force"]
-        # moment about femoral z; flexion turns the tibia about -z
-        moment_z = ankle[0] * force[1] - ankle[1] * force[0]
-        y["quadriceps.feedforward"] = max(0.0, -moment_z) / self.p["quadriceps_lever"]
+        y["quadriceps.feedforward"] = quadriceps_feedforward(ankle, force,
+                                                             self.p["quadriceps_lever"])

@@ -38,7 +38,9 @@ class Phase:
     start: float        # s from the start of the schedule
     end: float
     angle: float        # rad, the flexion held (the target during a move)
+    angle_index: int    # its place in the rig's 'angles'
     test: str           # "" while moving or settling
+    test_index: int     # its place in the rig's 'tests', -1 while moving or settling
     kind: str           # move | settle | ramp_up | hold | ramp_down
 
 
@@ -63,15 +65,15 @@ def schedule(p: dict) -> list[Phase]:
                              "comma-separated list of degrees") from None
     tests = _names(p["tests"], "tests", tuple(TESTS))
     phases, t, previous = [], 0.0, 0.0
-    for angle in angles:
+    for a, angle in enumerate(angles):
         move = p["move_time"] * max(1.0, abs(angle - previous) / math.radians(30.0))
-        for kind, span, test in (("move", move, ""), ("settle", p["settle_time"], "")):
-            phases.append(Phase(t, t + span, angle, test, kind))
+        for kind, span in (("move", move), ("settle", p["settle_time"])):
+            phases.append(Phase(t, t + span, angle, a, "", -1, kind))
             t += span
-        for test in tests:
+        for k, test in enumerate(tests):
             for kind, span in (("ramp_up", p["ramp_time"]), ("hold", p["hold_time"]),
                                ("ramp_down", p["ramp_time"])):
-                phases.append(Phase(t, t + span, angle, test, kind))
+                phases.append(Phase(t, t + span, angle, a, test, k, kind))
                 t += span
         previous = angle
     return phases
@@ -116,18 +118,13 @@ class LaxityRig(Unit):
     def initialize(self, t0: float) -> None:
         self.t0 = t0
         self.phases = schedule(self.p)
-        self.tests = _names(self.p["tests"], "tests", tuple(TESTS))
-        self.angles = [ph.angle for ph in self.phases if ph.kind == "move"]
         self.evaluate_at(t0)
-
-    @property
-    def duration(self) -> float:
-        return self.phases[-1].end
 
     def evaluate_at(self, t: float) -> None:
         s = t - self.t0
-        phase = next((ph for ph in self.phases if s < ph.end), self.phases[-1])
-        index = self.phases.index(phase)
+        index = next((k for k, ph in enumerate(self.phases) if s < ph.end),
+                     len(self.phases) - 1)
+        phase = self.phases[index]
         start_angle = self.phases[index - 1].angle if index else 0.0
         if phase.kind == "move":
             f = min(1.0, max(0.0, (s - phase.start) / (phase.end - phase.start)))
@@ -138,8 +135,8 @@ class LaxityRig(Unit):
         y["prescribed.tf.flexion"] = flexion
         for port in ("ankle.tibial_force.x", "ankle.tibial_moment.x", "ankle.tibial_moment.y"):
             y[port] = 0.0
-        y["test_index"] = float(self.tests.index(phase.test)) if phase.test else -1.0
-        y["angle_index"] = float(sum(1 for ph in self.phases[:index + 1] if ph.kind == "move") - 1)
+        y["test_index"] = float(phase.test_index)
+        y["angle_index"] = float(phase.angle_index)
         y["holding"] = 1.0 if phase.kind == "hold" else 0.0
         if phase.test:
             port, sign, load = TESTS[phase.test]
