@@ -30,19 +30,19 @@ from typing import Any
 from pythonfmu.builder import FmuBuilder
 
 from units import registry
+from units.cache import user_cache
 from units.quantities import UNITS, lookup
 
 _REPO_UNITS = Path(registry.__file__).resolve().parent
 _SLAVE = Path(__file__).resolve().parent / "slave.py"
 #: what each unit package imports beyond the standard library (the FMU's requirements.txt)
-_REQUIREMENTS = {"knee": ("numpy", "scipy", "trimesh"),
+_REQUIREMENTS = {"knee": ("numpy", "scipy", "trimesh", "numba"),
                  "musculoskeletal": ("numpy", "scipy", "daqp")}
 
 
 def cache_dir() -> Path:
-    """Where built FMUs are kept: ``$KNEECOSIM_CACHE`` or ``~/.cache/kneecosim``."""
-    root = os.environ.get("KNEECOSIM_CACHE") or Path.home() / ".cache" / "kneecosim"
-    return Path(root) / "fmus"
+    """Where built FMUs are kept: ``fmus`` in the user cache (units.cache)."""
+    return user_cache("fmus")
 
 
 def _sources(unit: str) -> list[Path]:
@@ -52,7 +52,8 @@ def _sources(unit: str) -> list[Path]:
     # contract.py and what it imports (a declaration's citation keys are checked against
     # references.bib, which citations.py reads)
     common = [_REPO_UNITS / n for n in ("__init__.py", "contract.py", "errors.py",
-                                        "quantities.py", "citations.py", "references.bib")]
+                                        "quantities.py", "citations.py", "references.bib",
+                                        "cache.py")]
     own = sorted(p for p in (_REPO_UNITS / package).rglob("*")
                  if p.is_file() and "__pycache__" not in p.parts and p.suffix != ".pyc")
     return [*common, *own, _SLAVE]

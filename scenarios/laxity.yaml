@@ -7,18 +7,25 @@ description: >
   The other five TF and all PF coordinates are free; a 10 N quadriceps tone keeps the
   patella seated. In Python, orchestrator.laxity.laxity_points("results/laxity.h5") reads
   the load-displacement points at the end of each hold (the targets of `kneecosim
-  calibrate`). Switch the knee with --set
-  knee.condition=acl_deficient.
+  calibrate`). Switch the knee with --set knee.condition=acl_deficient. Solved
+  quasi-statically (COMAK's way, Smith et al. 2016): each 50 ms step is the knee's static
+  equilibrium under that step's load, 10 increments per ramp. --set knee.solver=explicit
+  integrates it instead (the dissertation's scheme); add knee.numerical_damping=5 and
+  longer rig settle_time and hold_time for explicit points at rest: at the default
+  damping the tibia's soft internal-external rotation has not settled by the end of a
+  0.5 s hold (up to 1.6 mm and 1.3 deg off).
 citations:
   - Harris2016       # laxity protocol and calibration
   - Ali2017          # Ch4.3.3
+  - Smith2016        # quasi-static solution of the knee (COMAK)
 units:
   knee:
     unit: knee
     parameters:
       condition: intact
       prescribe: tf.flexion
-      mass_scaling: 10.0
+      solver: quasi_static
+      mass_scaling: 10.0             # for --set knee.solver=explicit
       quadriceps.applied_force: 10.0
   rig:
     unit: laxity
@@ -31,7 +38,7 @@ connections:
   - {from: rig.ankle.tibial_moment.x, to: knee.ankle.tibial_moment.x}
   - {from: rig.ankle.tibial_moment.y, to: knee.ankle.tibial_moment.y}
 algorithm: {type: jacobi, extrapolation: linear}
-step_size: 0.01
+step_size: 0.05      # quasi-static: one equilibrium per step (explicit: any step)
 stop_time: 52.5       # 5 angles x (1 s move + 0.5 s settle + 6 tests x 1.5 s)
 record:
   variables: [knee.tf.flexion, knee.tf.varus, knee.tf.internal, knee.tf.lateral,

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from units.knee.dynamics import COORDINATES, N_Q
-from units.knee.equilibrium import TOLERANCE, default_scale
+from units.knee.equilibrium import CHARACTERISTIC_LENGTH, default_scale
 from units.knee.unit import KneeUnit
 
 FLEXION = COORDINATES.index("tf.flexion")
@@ -44,14 +44,27 @@ def flexed() -> KneeUnit:
     return unit
 
 
+def residual(unit: KneeUnit) -> float:
+    """max |Q s| over the free coordinates (J), what the tolerance bounds."""
+    _, Q = unit.generalized_forces(unit.q)
+    return float(np.abs(Q * default_scale(N_Q))[unit.free].max())
+
+
 def test_each_step_ends_in_equilibrium_at_its_targets(flexed):
     assert flexed.q[FLEXION] == math.radians(20.0)
-    _, Q = flexed.generalized_forces(flexed.q)
-    scaled = np.abs(Q * default_scale(N_Q))[flexed.free]
-    assert scaled.max() <= TOLERANCE
+    assert residual(flexed) <= flexed.p["equilibrium_tolerance"] * CHARACTERISTIC_LENGTH
     assert flexed.y["energy.kinetic"] == 0.0 and flexed.y["tf.flexion"] == flexed.q[FLEXION]
     # the drawer force is carried: the knee moved anterior of where it started unloaded
     assert flexed.y["ligament.total_tension"] > 0.0
+
+
+def test_a_tighter_tolerance_is_met_too():
+    unit = knee("quasi_static")
+    unit.p["equilibrium_tolerance"] = 1e-3          # N: 1 mN, 0.05 mN·m
+    for k in range(1, 4):
+        unit.u["prescribed.tf.flexion"] = math.radians(4.0 * k)
+        unit.step(0.01 * (k - 1), 0.01)
+        assert residual(unit) <= 1e-3 * CHARACTERISTIC_LENGTH
 
 
 def test_unchanged_inputs_cost_nothing(flexed):

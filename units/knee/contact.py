@@ -56,6 +56,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import contact_kernel
+from .contact_kernel import (
+    AREA,
+    COP,
+    COP_CASTING,
+    DAMPING,
+    ENERGY,
+    FORCE,
+    LOAD,
+    MAX_DEPTH,
+    MAX_PRESSURE,
+    MOMENT,
+    NORMAL,
+    STIFFNESS,
+)
 from .distance_field import DistanceField
 from .model import ContactPair
 
@@ -66,6 +81,13 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
     b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
     return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a × b of two 3-vectors, without ``_cross``'s array bookkeeping."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def confined_modulus(youngs_modulus: float, poissons_ratio: float) -> float:
@@ -88,8 +110,6 @@ class ContactResult:
     area: float                  # m², sum of the areas of the faces in contact
     cop: np.ndarray              # (3,) m, ∫P·x dA / ∫P dA over the casting faces; nan if none
     cop_casting: np.ndarray      # (3,) m, the same in the casting body frame
-    pressure: np.ndarray         # (n_faces,) Pa, per casting face (0 out of contact)
-    depth: np.ndarray            # (n_faces,) m, per casting face (0 out of contact)
     max_pressure: float          # Pa
     max_depth: float             # m
     energy: float                # J, elastic energy stored in the layers
@@ -97,6 +117,26 @@ class ContactResult:
     damping: float               # N·s/m, Σ of the faces' viscous slopes (normal + friction)
     through: bool                # some face at depth ≥ h: the bodies pass through
     contact_faces: np.ndarray    # (k,) indices of the casting faces in contact
+    face_pressure: np.ndarray    # (k,) Pa, of the faces in contact
+    face_depth: np.ndarray       # (k,) m, of the faces in contact
+    n_faces: int                 # faces of the casting mesh
+    #: (6, 6) −∂(force, moment about the casting origin)/∂(translation, rotation) of the
+    #: casting body, normal part (when asked for)
+    stiffness_matrix: np.ndarray | None = None
+
+    @property
+    def pressure(self) -> np.ndarray:
+        """(n_faces,) Pa, per casting face (0 out of contact)."""
+        out = np.zeros(self.n_faces)
+        out[self.contact_faces] = self.face_pressure
+        return out
+
+    @property
+    def depth(self) -> np.ndarray:
+        """(n_faces,) m, per casting face (0 out of contact)."""
+        out = np.zeros(self.n_faces)
+        out[self.contact_faces] = self.face_depth
+        return out
 
     @property
     def in_contact(self) -> bool:
@@ -174,6 +214,14 @@ class ContactModel:
         # Depth at which a face is reported as passing through: the layer thickness, or
         # the deepest overlap the field still resolves (clamped beyond its band).
         self.through_depth = min(self.h, field.band - field.spacing)
+        # what the compiled loop reads and writes (contact_kernel), allocated once
+        self._lookup = field.lookup_arrays()
+        self._law = 0 if self.law == "linear" else 1
+        self._velocity = np.zeros((4, 3))
+        n = self.centroids.shape[0]
+        self._faces = np.empty(n, dtype=np.int64)
+        self._pressure, self._depth = np.empty(n), np.empty(n)
+        self._stiffness = np.zeros((6, 6))
 
     # ........................................................................ laws
     def pressure_law(self, d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -199,10 +247,13 @@ class ContactModel:
     # ........................................................................ step
     def evaluate(self, R_c: np.ndarray, p_c: np.ndarray, R_t: np.ndarray, p_t: np.ndarray,
                  v_c: np.ndarray | None = None, w_c: np.ndarray | None = None,
-                 v_t: np.ndarray | None = None, w_t: np.ndarray | None = None) -> ContactResult:
+                 v_t: np.ndarray | None = None, w_t: np.ndarray | None = None,
+                 want_stiffness: bool = False) -> ContactResult:
         """Contact of the casting body at pose (R_c, p_c) with the target at (R_t, p_t)
         (body -> ground). Optional ground-frame linear velocities of the body origins and
-        angular velocities, for friction and damping (None: zero; all None: elastic only)."""
+        angular velocities, for friction and damping (None: zero; all None: elastic only).
+        ``want_stiffness``: also the casting body's 6×6 normal stiffness against a fixed
+        target (``ContactResult.stiffness_matrix``, see ``contact_kernel``)."""
         R_c = np.asarray(R_c, dtype=np.float64)
         R_t = np.asarray(R_t, dtype=np.float64)
         p_c = np.asarray(p_c, dtype=np.float64)
@@ -211,88 +262,39 @@ class ContactModel:
                 and np.isfinite(p_c).all() and np.isfinite(p_t).all()):
             raise ValueError(f"{self.pair.name}: non-finite body pose")
 
-        # Casting centroids in the target frame: one 3x3 product instead of two passes.
-        R_rel = R_t.T @ R_c
-        p_rel = R_t.T @ (p_c - p_t)
-        x_t = self.centroids @ R_rel.T + p_rel
-        phi = self.field.distance(x_t)
-        sel = np.nonzero(phi < 0.0)[0]
-
-        grad = self.field.gradient(x_t[sel])
-        norm = np.sqrt(np.einsum("ij,ij->i", grad, grad))
-        n_cast_t = self.normals[sel] @ R_rel.T
-        # Where the interpolated gradient vanishes (rim cells, far field) fall back on the
-        # casting normal reversed: the direction Smith2018 casts its rays along.
-        weak = norm < 1e-3
-        n_t = np.where(weak[:, None], -n_cast_t, grad / np.where(weak, 1.0, norm)[:, None])
-        if self.cull:
-            facing = np.einsum("ij,ij->i", n_cast_t, n_t) < 0.0
-            sel, n_t = sel[facing], n_t[facing]
-
-        depth = -phi[sel]
-        P_el, dP, W = self.pressure_law(depth)
-        A = self.areas[sel]
-        n_g = n_t @ R_t.T
-        x_g = self.centroids[sel] @ R_c.T + p_c
-
-        P, slope = P_el, dP
-        f_fric = None
-        if sel.size and any(q is not None for q in (v_c, w_c, v_t, w_t)):
-            v_rel = self._relative_velocity(x_g, p_c, p_t, v_c, w_c, v_t, w_t)
-            vn = np.einsum("ij,ij->i", v_rel, n_g)
-            if self.c != 0.0:
-                # ḋ = −v_rel·n: approaching the target deepens the overlap.
-                factor = np.maximum(0.0, 1.0 - self.c * vn)
-                P, slope = P_el * factor, dP * factor
-            if self.mu != 0.0:
-                v_tan = v_rel - vn[:, None] * n_g
-                speed = np.sqrt(np.einsum("ij,ij->i", v_tan, v_tan))
-                scale = self.mu * P * A * np.tanh(speed / self.v_ref) / np.maximum(speed, 1e-300)
-                f_fric = -scale[:, None] * v_tan
-        load = P * A
-        f_n = load[:, None] * n_g
-        f_all = f_n if f_fric is None else f_n + f_fric
-        # Viscous slopes an explicit integrator must resolve, whether or not moving now.
-        visc = (self.c * P_el + self.mu * P / self.v_ref) @ A
-
-        F = f_all.sum(axis=0)
-        T = _cross(x_g, f_all).sum(axis=0)          # about the ground origin
-        total = float(load.sum())
-        if total > 0.0:
-            cop = load @ x_g / total
-            cop_c = load @ self.centroids[sel] / total
+        moving = any(v is not None for v in (v_c, w_c, v_t, w_t))
+        velocity = self._velocity
+        for row, v in enumerate((v_c, w_c, v_t, w_t)):
+            velocity[row] = 0.0 if v is None else v
+        totals = np.empty(contact_kernel.N_TOTALS)
+        k = contact_kernel.contact_loads(
+            self.centroids, self.normals, self.areas, R_c, p_c, R_t, p_t, velocity, moving,
+            *self._lookup, self.cull, self._law, self.K, self.h, self.d_cap, self._P_cap,
+            self._k_cap, self._W_cap, self.c, self.mu, self.v_ref,
+            self._faces, self._pressure, self._depth, totals, self._stiffness,
+            want_stiffness)
+        sel = self._faces[:k]
+        F = totals[FORCE:FORCE + 3].copy()
+        T = totals[MOMENT:MOMENT + 3]                  # about the ground origin
+        load = totals[LOAD]
+        if load > 0.0:
+            cop = totals[COP:COP + 3] / load
+            cop_c = totals[COP_CASTING:COP_CASTING + 3] / load
         else:
             cop = np.full(3, np.nan)
             cop_c = np.full(3, np.nan)
-
-        pressure = np.zeros(self.n_faces)
-        depth_all = np.zeros(self.n_faces)
         faces = self.face_index[sel]
-        pressure[faces] = P
-        depth_all[faces] = depth
-        max_depth = float(depth.max()) if depth.size else 0.0
+        max_depth = float(totals[MAX_DEPTH])
         return ContactResult(
-            force=F, moment=T - _cross(p_c, F),
-            force_target=-F, moment_target=-(T - _cross(p_t, F)),
-            normal_force=float(np.linalg.norm(f_n.sum(axis=0))),
-            area=float(A.sum()), cop=cop, cop_casting=cop_c,
-            pressure=pressure, depth=depth_all,
-            max_pressure=float(P.max()) if P.size else 0.0, max_depth=max_depth,
-            energy=float(W @ A), stiffness=float(slope @ A), damping=float(visc),
+            force=F, moment=T - _cross3(p_c, F),
+            force_target=-F, moment_target=-(T - _cross3(p_t, F)),
+            normal_force=float(np.linalg.norm(totals[NORMAL:NORMAL + 3])),
+            area=float(totals[AREA]), cop=cop, cop_casting=cop_c,
+            max_pressure=float(totals[MAX_PRESSURE]), max_depth=max_depth,
+            energy=float(totals[ENERGY]), stiffness=float(totals[STIFFNESS]),
+            damping=float(totals[DAMPING]),
             through=max_depth >= self.through_depth, contact_faces=faces,
+            face_pressure=self._pressure[:k].copy(), face_depth=self._depth[:k].copy(),
+            n_faces=self.n_faces,
+            stiffness_matrix=self._stiffness.copy() if want_stiffness else None,
         )
-
-    @staticmethod
-    def _relative_velocity(x, p_c, p_t, v_c, w_c, v_t, w_t) -> np.ndarray:
-        """Velocity of the casting material point at ``x`` relative to the coincident
-        target material point (ground)."""
-        v = np.zeros_like(x)
-        if v_c is not None:
-            v += np.asarray(v_c, dtype=np.float64)
-        if w_c is not None:
-            v += _cross(np.asarray(w_c, dtype=np.float64), x - p_c)
-        if v_t is not None:
-            v -= np.asarray(v_t, dtype=np.float64)
-        if w_t is not None:
-            v -= _cross(np.asarray(w_t, dtype=np.float64), x - p_t)
-        return v

@@ -549,19 +549,15 @@ class DistanceField:
         field = cls(lo, spacing, data, exact.topo.closed, padding, key=key,
                     build_seconds=time.perf_counter() - t0)
         if path is not None:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            # Write then rename, so a concurrent reader never sees half a file.
-            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
-            try:
-                with os.fdopen(fd, "wb") as fh:
-                    np.savez(fh, origin=field.origin, spacing=field.spacing, data=field.data,
-                             closed=field.closed, padding=field.padding, key=key,
-                             version=FORMAT_VERSION)
-                os.replace(tmp, path)
-            except BaseException:
-                Path(tmp).unlink(missing_ok=True)
-                raise
+            _store(path, field)
         return field
+
+    def lookup_arrays(self) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, np.ndarray]:
+        """What a compiled lookup (``contact_kernel``) needs: the (n_nodes, 4) float32 nodes
+        (distance, gradient; x slowest, z fastest), the origin, 1/spacing, the flat-index
+        stride per axis and the last valid cell index per axis."""
+        return (self._flat, np.ascontiguousarray(self.origin, dtype=np.float64),
+                1.0 / self.spacing, self._stride, self._upper.astype(np.int64))
 
     @property
     def nbytes(self) -> int:
@@ -609,3 +605,25 @@ class DistanceField:
     def gradient(self, points: np.ndarray) -> np.ndarray:
         """Interpolated gradient (n, 3) at ``points``; 0 outside the grid."""
         return self.query(points)[1]
+
+
+def _store(path: Path, field: DistanceField) -> None:
+    """Write ``field`` to ``path`` through a temporary file and a rename, so a concurrent
+    reader never sees half a file. A cache is an optimisation: a folder that cannot be
+    written (read-only home, full disk) leaves the field in memory only."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz.tmp")
+    except OSError:
+        return
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            np.savez(fh, origin=field.origin, spacing=field.spacing, data=field.data,
+                     closed=field.closed, padding=field.padding, key=field.key,
+                     version=FORMAT_VERSION)
+        os.replace(tmp, path)
+    except OSError:
+        Path(tmp).unlink(missing_ok=True)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

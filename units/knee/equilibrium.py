@@ -110,6 +110,7 @@ def _unit(name: str) -> str:
 def solve_equilibrium(residual: Callable[[np.ndarray], np.ndarray], q0: np.ndarray,
                       free: np.ndarray, *,
                       jacobian: Callable[[np.ndarray], np.ndarray] | None = None,
+                      analytic: Callable[[np.ndarray], np.ndarray] | None = None,
                       initial_jacobian: np.ndarray | None = None,
                       scale: np.ndarray | None = None,
                       tolerance: float = TOLERANCE,
@@ -127,6 +128,13 @@ def solve_equilibrium(residual: Callable[[np.ndarray], np.ndarray], q0: np.ndarr
     updates, differencing only when they fail) or 'newton' (a fresh Jacobian every
     iteration). ``names``: coordinate names for messages (default: the knee's when q has
     12 entries). Never raises on a failed solve: see ``converged`` and ``message``.
+
+    ``analytic``: ∂Q/∂q (full or free block) of the part of Q whose derivative is known
+    (the knee's contact stiffness), called only at points already passed to ``residual``.
+    Then the Jacobian is analytic(q) + B and only the remainder B is differenced and
+    Broyden-updated (a structured secant method, Dennis & Walker 1981): the stiff, fast-
+    changing part is exact at every iterate, the rest drifts slowly. ``initial_jacobian``
+    and ``result.jacobian`` are then that remainder B.
     """
     q = np.array(q0, dtype=float)
     n = q.size
@@ -178,6 +186,14 @@ def solve_equilibrium(residual: Callable[[np.ndarray], np.ndarray], q0: np.ndarr
             J[:, j] = (evaluate(qj)[f] * s - rc) / FD_STEP
         return J
 
+    def exact(qc: np.ndarray) -> np.ndarray:
+        """The scaled analytic part at qc (0 without ``analytic``)."""
+        if analytic is None:
+            return np.zeros((f.size, f.size))
+        A = np.asarray(analytic(qc), float)
+        return (A[np.ix_(f, f)] if A.shape == (n, n) else A) * np.outer(s, s)
+
+    A = exact(q)
     J = None
     if initial_jacobian is not None and jacobian is None:
         J0 = np.asarray(initial_jacobian, float)
@@ -185,9 +201,9 @@ def solve_equilibrium(residual: Callable[[np.ndarray], np.ndarray], q0: np.ndarr
     fresh = False
     for it in range(1, max_iterations + 1):
         if J is None:
-            J = difference(q, r)
+            J = difference(q, r) - A
             fresh = True
-        dz = _damped_step(-J, r, max_step)
+        dz = _damped_step(-(J + A), r, max_step)
         predicted = float(r @ dz)                       # work along dz, > 0
         phi0 = 0.5 * float(r @ r)
         t, accepted = 1.0, False
@@ -210,13 +226,15 @@ def solve_equilibrium(residual: Callable[[np.ndarray], np.ndarray], q0: np.ndarr
             return done(False, f"no acceptable step at iteration {it} (line search "
                         f"failed after {_MAX_BACKTRACKS} halvings)", it, Q, J)
         step = t * dz
+        A_t = exact(qt)
         if jacobian is not None:
             J = None
         elif update == "broyden":
-            J = J + np.outer((rt - r) - J @ step, step) / float(step @ step)
+            J = J + np.outer((rt - r) - A_t @ step - J @ step, step) / float(step @ step)
             fresh = False
         else:
             J = None
+        A = A_t
         old = np.max(np.abs(r))
         q, Q, r = qt, Qt, rt
         worst = np.max(np.abs(r))

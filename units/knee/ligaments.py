@@ -222,6 +222,12 @@ class FiberSet:
     def __len__(self) -> int:
         return len(self.fibers)
 
+    def law_constants(self) -> tuple[np.ndarray, ...]:
+        """k, 1/l0, ε_t, k/(2ε_t) (0 without a toe region), k·ε_t/2, k·l0 and c per fibre:
+        what a compiled loop over the fibres (``ligament_kernel``) reads."""
+        return (self.k, self._inv_l0, self.eps_t, self._k_over_2et, self._k_half_et,
+                self.k * self.l0, self.c)
+
     def _check(self, values: np.ndarray | Sequence[float], what: str) -> np.ndarray:
         a = np.asarray(values, dtype=float)
         if a.shape != self.l0.shape:

@@ -27,7 +27,7 @@ from ..contract import Declaration, Parameter, ParameterError, Port, Unit, UnitF
 from . import kinematics, mechanisms, parameter_sets
 from .anatomical import MODELS, build_model, declared_model, to_anatomical
 from .dynamics import COORDINATES, N_Q, MovingBody, Multibody, accelerations
-from .equilibrium import failure, solve_equilibrium
+from .equilibrium import CHARACTERISTIC_LENGTH, failure, solve_equilibrium
 from .mechanisms import Context, Evaluation, Mechanism, project
 from .mechanisms.coordinates import COORDINATE_WORDS, coordinate_mask
 
@@ -42,13 +42,18 @@ INITIAL_STEP = 1e-4
 LEVER_ARM = 0.05
 
 _ZERO = np.zeros(N_Q)
+#: the quasi-static solver's default residual force tolerance, N (parameter
+#: equilibrium_tolerance)
+EQUILIBRIUM_TOLERANCE = 0.01
+#: the farthest the quasi-static solver's secant predictor extrapolates, in last steps
+SECANT_REACH = 2.0
 SOLVERS = ("explicit", "quasi_static")
 
 #: Declaration order of the names the variables had before the mechanisms owned them (FMU
 #: value references and saved results follow it); a name no pattern matches comes after the
 #: matched ones, in mechanism order.
 _PARAMETER_ORDER = (
-    "condition", "prescribe", "solver", "gravity.x", "gravity.y", "gravity.z", "mass_scaling",
+    "condition", "prescribe", "solver", "equilibrium_tolerance", "gravity.x", "gravity.y", "gravity.z", "mass_scaling",
     "numerical_damping", "undamped", "time_step_safety", "max_substeps", "friction",
     "contact_damping", "youngs_modulus", "poissons_ratio", "distance_field_cache",
     "distance_field_spacing", "quadriceps_mode", "quadriceps_stiffness",
@@ -109,6 +114,13 @@ class KneeUnit(Unit):
                       "ignored (equilibrium.solve_equilibrium), warm-started from the last",
                       "Ali2017 (explicit); Smith2016 (COMAK: quasi-static knee equilibrium)",
                       choices=SOLVERS),
+            Parameter("equilibrium_tolerance", EQUILIBRIUM_TOLERANCE, "N", "quasi-static "
+                      "solver: a step is in equilibrium when no free translation carries more "
+                      "than this residual force and no free rotation more than this × 0.05 m "
+                      "of residual moment", "kneecosim choice: two orders below what a laxity "
+                      "rig resolves (~1 N, ~0.1 N·m; Harris2016); a residual r moves a "
+                      "coordinate by r/k, < 1 µm and < 0.001° at the knee's softest stiffness",
+                      min=1e-6, max=10.0),
             Parameter("mass_scaling", 1.0, "1", "factor on the tibia's and patella's mass and "
                       "inertia, to raise the stable time step of a quasi-static run", _STD,
                       min=1.0, max=1e6),
@@ -173,9 +185,10 @@ class KneeUnit(Unit):
         self.t = t0
         self.dt = INITIAL_STEP
         self.work_external = self.dissipated = 0.0
-        self.peak_stiffness = {"tibia": 0.0, "patella": 0.0}
         self._remove_initial_overlap()
         self._jacobian, self._solved_inputs = None, None
+        self._input_names = sorted(self.u)
+        self._input_vector, self._secant = None, None
         if p["solver"] == "quasi_static":
             self._equilibrium(t0)
         self._ev = self.evaluate(self.q, self.qd)
@@ -210,12 +223,15 @@ class KneeUnit(Unit):
         return np.array([self.u[f"prescribed.{c}"] for c in COORDINATES])
 
     # -- the composed generalized forces -------------------------------------------------------
-    def evaluate(self, q: np.ndarray, qd: np.ndarray) -> Evaluation:
+    def evaluate(self, q: np.ndarray, qd: np.ndarray, stiffness: bool = False) -> Evaluation:
         """Every mechanism at (q, qd), composed: ``M``, ``Q`` (applied forces, gravity and
-        velocity-product terms, less damping), and their internal and external parts."""
+        velocity-product terms, less damping), and their internal and external parts;
+        with ``stiffness``, also ``K``, the part of −∂Q/∂q the mechanisms know."""
         mb = self.mb
         poses = mb.poses(q)
         ev = Evaluation(poses, q, qd, mb.mass_matrix(poses), self.u)
+        if stiffness:
+            ev.K = np.zeros((N_Q, N_Q))
         for m in self.mechanisms:
             m.apply(ev)
         w, x = ev.wrench, ev.external
@@ -250,14 +266,13 @@ class KneeUnit(Unit):
         return out
 
     def _stable_step(self, ev: Evaluation) -> float:
-        """Sub-step from the stiffest body: ω² ≈ k/m in translation and k r²/I in rotation
-        (r = ``LEVER_ARM``). k is the largest stiffness the body has had so far: a contact
-        that opens within one macro step and closes within the next must not meet a step
-        sized for free flight."""
+        """Sub-step from the stiffest body now: ω² ≈ k/m in translation and k r²/I in
+        rotation (r = ``LEVER_ARM``), k the body's contact and ligament stiffness at ``ev``.
+        ``_step_explicit`` checks it again at every sub-step, so a contact that closes
+        inside a macro step shortens the sub-steps from there on."""
         omega2 = 1.0
         for name, body in self.mb.bodies.items():
-            self.peak_stiffness[name] = max(self.peak_stiffness[name], ev.stiffness[name])
-            k = self.peak_stiffness[name] + 1.0
+            k = ev.stiffness[name] + 1.0
             omega2 = max(omega2, k / body.mass, k * LEVER_ARM**2 / self._i_min[name])
         return self.p["time_step_safety"] * 2.0 / math.sqrt(omega2)
 
@@ -270,23 +285,65 @@ class KneeUnit(Unit):
 
     def _equilibrium(self, t: float) -> None:
         """The free coordinates at static equilibrium under the current inputs, from the
-        current q (the prescribed ones set to their targets); a failure names the time, the
-        worst coordinate and its residual."""
-        q0 = self.q.copy()
-        q0[~self.free] = self._targets()[~self.free]
-        result = solve_equilibrium(lambda q: self.evaluate(q, _ZERO).Q, q0, self.free,
-                                   initial_jacobian=self._jacobian)
+        current q (the prescribed ones set to their targets) moved by the secant predictor
+        (``_predicted``); a failure names the time, the worst coordinate and its residual."""
+        inputs = np.array([self.u[k] for k in self._input_names], float)
+        targets = self._targets()
+        start = self.q.copy()
+        start[~self.free] = targets[~self.free]
+        guess = self._predicted(start, inputs)
+        last: list[Evaluation] = []
+
+        def residual(q: np.ndarray) -> np.ndarray:
+            last[:] = [self.evaluate(q, _ZERO, stiffness=True)]
+            return last[0].Q
+
+        def analytic(q: np.ndarray) -> np.ndarray:
+            ev = last[0] if last[0].q is q else self.evaluate(q, _ZERO, stiffness=True)
+            return -ev.K
+
+        tolerance = self.p["equilibrium_tolerance"] * CHARACTERISTIC_LENGTH
+        result = solve_equilibrium(residual, guess, self.free, analytic=analytic,
+                                   initial_jacobian=self._jacobian, tolerance=tolerance)
+        if not result.converged and guess is not start:     # a poor guess: from q itself
+            result = solve_equilibrium(residual, start, self.free, analytic=analytic,
+                                       initial_jacobian=result.jacobian, tolerance=tolerance)
         if not result.converged:
             raise failure(result, t)
+        if self._solved_inputs is not None:
+            self._secant = (inputs - self._input_vector, result.q - self.q)
         self.q, self.qd, self._jacobian = result.q, np.zeros(N_Q), result.jacobian
-        self._solved_inputs = dict(self.u)
+        self._solved_inputs, self._input_vector = dict(self.u), inputs
+        # the solver's last evaluation is at its answer: the step's record, for free
+        self._ev = last[0] if np.array_equal(last[0].q, self.q) else self.evaluate(
+            self.q, self.qd)
+
+    def _predicted(self, start: np.ndarray, inputs: np.ndarray) -> np.ndarray:
+        """Where the last solved step points: when the inputs change along the last change
+        (du = α du_last, 0 < α ≤ ``SECANT_REACH``, as on a ramp of load or flexion), the
+        free coordinates are started at q + α Δq_last instead of at q. Continuation's
+        secant predictor: on a ramp it takes the solve's first residual from the whole
+        step's to its curvature's (passive flexion: one Newton iteration fewer)."""
+        if self._secant is None:
+            return start
+        du_last, dq_last = self._secant
+        du = inputs - self._input_vector
+        norm = float(du_last @ du_last)
+        if norm == 0.0:
+            return start
+        alpha = float(du @ du_last) / norm
+        off_line = np.linalg.norm(du - alpha * du_last)
+        if not (0.0 < alpha <= SECANT_REACH) or off_line > 1e-6 * np.linalg.norm(du):
+            return start
+        guess = start.copy()
+        guess[self.free] += alpha * dq_last[self.free]
+        return guess
 
     def _step_quasi_static(self, t: float, dt: float) -> None:
         if self._solved_inputs != self.u:       # unchanged inputs: the same equilibrium
             before, q_before = self._ev.poses, self.q
             Q_ext = self._ev.Q_external
             self._equilibrium(t + dt)
-            self._ev = self.evaluate(self.q, self.qd)
             # trapezoid over the step of the external loads' work (inertia is ignored)
             self.work_external += 0.5 * float((Q_ext + self._ev.Q_external)
                                               @ (self.q - q_before))
@@ -299,25 +356,31 @@ class KneeUnit(Unit):
     def _step_explicit(self, t: float, dt: float) -> None:
         start, end = self.target, self._targets()
         rate = (end - start) / dt
-        n = max(1, math.ceil(dt / self._stable_step(self._ev)))
-        if n > self.p["max_substeps"]:
-            raise UnitFailure(f"the stable time step {dt / n:.3g} s needs {n} sub-steps in a "
-                              f"{dt:g} s macro step (max_substeps {self.p['max_substeps']}): "
-                              "raise mass_scaling or shorten the macro step")
-        h = dt / n
         q, qd, free = self.q, self.qd, self.free
         before = self.mb.poses(q)
-        for k in range(n):
-            qd_p = np.where(free, 0.0, rate)
+        elapsed, substeps, h = 0.0, 0, dt
+        qd_p = np.where(free, 0.0, rate)
+        while dt - elapsed > 1e-12 * dt:
             qd = np.where(free, qd, qd_p)
             ev = self.evaluate(q, qd)
+            # as many equal sub-steps in the rest of the macro step as its stiffness needs now
+            n = max(1, math.ceil((dt - elapsed) / self._stable_step(ev) - 1e-9))
+            if substeps + n > self.p["max_substeps"]:
+                raise UnitFailure(f"the stable time step {(dt - elapsed) / n:.3g} s needs "
+                                  f"{substeps + n} sub-steps in a {dt:g} s macro step "
+                                  f"(max_substeps {self.p['max_substeps']}): raise "
+                                  "mass_scaling or shorten the macro step")
+            h = (dt - elapsed) / n
             qdd = accelerations(ev.M, ev.Q, free, np.zeros(N_Q))
             reaction = ev.M @ qdd - ev.Q                      # what holds the prescribed ones
             self.work_external += h * float((ev.Q_external + np.where(free, 0.0, reaction)) @ qd)
             self.dissipated += h * float(ev.damping @ qd)
             qd = np.where(free, qd + h * qdd, qd_p)
             q = q + h * qd
-            q[~free] = start[~free] + (end - start)[~free] * (k + 1) / n
+            elapsed += h
+            substeps += 1
+            q[~free] = start[~free] + (end - start)[~free] * min(1.0, elapsed / dt)
+        q[~free] = end[~free]
         if not np.all(np.isfinite(q)) or not np.all(np.isfinite(qd)):
             raise UnitFailure(f"the knee state became NaN at t = {t + dt:.6g} s")
         self.q, self.qd, self.target, self.t, self.dt = q, qd, end, t + dt, h
@@ -359,7 +422,8 @@ class KneeUnit(Unit):
 
     # -- rollback: the caches (distance fields, geometry) never change; only the state does --
     _STATE = ("q", "qd", "target", "t", "dt", "work_external", "dissipated",
-              "peak_stiffness", "u", "y", "_jacobian", "_solved_inputs")
+              "u", "y", "_jacobian", "_solved_inputs", "_input_vector",
+              "_secant")
 
     def get_state(self) -> dict[str, Any]:
         return copy.deepcopy({**{k: getattr(self, k) for k in self._STATE}, "mechanisms": [

@@ -8,6 +8,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from ...cache import user_cache
 from ...contract import Parameter, Port, UnitFailure
 from ..contact import ContactModel
 from ..dynamics import COORDINATES
@@ -49,8 +50,10 @@ class ArticularContact(Mechanism):
             Parameter("poissons_ratio", float(pair.poissons_ratio), "1", "Poisson ratio "
                       "of the contact layers", pair.source or "model geometry",
                       min=0.0, max=0.499),
-            Parameter("distance_field_cache", "", "1", "folder where signed distance fields "
-                      "are kept between processes (empty: rebuilt once per process)",
+            Parameter("distance_field_cache", "user", "1", "folder where signed distance "
+                      "fields are kept between processes: 'user' the user cache "
+                      "($KNEECOSIM_CACHE or ~/.cache/kneecosim, folder 'fields'), a path, or "
+                      "'' to rebuild once per process (~1.7 s for the embedded femur)",
                       "kneecosim"),
             Parameter("distance_field_spacing", 7.5e-4, "m", "grid spacing of the femoral "
                       "signed distance field", "kneecosim contact tests (interpolation error "
@@ -72,6 +75,8 @@ class ArticularContact(Mechanism):
         super().__init__(context)
         p = context.p
         cache = p["distance_field_cache"] or None
+        if cache == "user":
+            cache = user_cache("fields")
         self.pairs: list[tuple[ContactModel, str]] = []
         for pair in context.model.contacts:
             pair = replace(pair, youngs_modulus=p["youngs_modulus"],
@@ -92,7 +97,8 @@ class ArticularContact(Mechanism):
         for cm, body in self.pairs:
             pose = ev.poses[body]
             w, v = pose.Jw @ qd, pose.Jv @ qd
-            r = cm.evaluate(pose.R, pose.o, self._eye, self._zero, v_c=v, w_c=w)
+            r = cm.evaluate(pose.R, pose.o, self._eye, self._zero, v_c=v, w_c=w,
+                            want_stiffness=ev.K is not None)
             if r.through:
                 raise UnitFailure(f"contact '{cm.pair.name}': the bodies pass through each "
                                   f"other (depth {r.max_depth * 1e3:.2f} mm ≥ layer "
@@ -103,6 +109,9 @@ class ArticularContact(Mechanism):
             ev.stiffness[body] += r.stiffness
             ev.contacts[cm.pair.name] = r
             ev.internal += r.energy
+            if ev.K is not None:            # the target, the femur, does not move
+                Jb = np.vstack([pose.Jv, pose.Jw])
+                ev.K += Jb.T @ r.stiffness_matrix @ Jb
 
     def back_off(self, ev: Evaluation) -> list[tuple[int, float]]:
         """(coordinate, displacement) that bring each body's deepest overlap in ``ev`` back

@@ -52,6 +52,9 @@ class Evaluation:
     quadriceps: float = 0.0
     quadriceps_length: float = 0.0
     ankle: np.ndarray | None = None        # the ankle load point, ground axes
+    #: with ``stiffness`` asked for: the part of −∂Q/∂q (12×12, at qd = 0) that mechanisms
+    #: know analytically (the contact's normal stiffness), for the quasi-static solver
+    K: np.ndarray | None = None
     Q: np.ndarray | None = None
     Q_external: np.ndarray | None = None
     Q_internal: np.ndarray | None = None

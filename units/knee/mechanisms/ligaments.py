@@ -9,8 +9,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from ...contract import Parameter, Port
-from .. import kinematics, ligaments, parameter_sets
-from ..contact import _cross
+from .. import kinematics, ligament_kernel, ligaments, parameter_sets
 from ..model import KneeModel
 from .base import Context, Evaluation, Mechanism
 from .ligament_properties import NOT_SPRUNG, offset_parameters, sprung_bundles, \
@@ -73,49 +72,67 @@ class Blankevoort1991Ligaments(Mechanism):
         self.f_ins_body = np.array([_BODIES.index(f.insertion_body) for f in fibers], int)
         self.f_tf = np.array([f.bundle in ligaments.TF_BUNDLES for f in fibers], bool)
         self.f_pt = np.array([f.bundle == "patellar_tendon" for f in fibers], bool)
-        # body-selection matrices (row b: the fibres whose origin / insertion is on body b),
-        # so the ligament wrenches on all bodies are a few matrix products
-        n = len(fibers)
-        self.f_S_org = np.zeros((3, n))
-        self.f_S_org[self.f_org_body, np.arange(n)] = 1.0
-        self.f_S_ins = np.zeros((3, n))
-        self.f_S_ins[self.f_ins_body, np.arange(n)] = 1.0
         self.f_tib_tf = (self.f_ins_body == 1) & self.f_tf
+        # what the compiled loop reads and writes (ligament_kernel), allocated once
+        self._R = np.stack([np.eye(3)] * 3)
+        self._o, self._w, self._v = np.zeros((3, 3)), np.zeros((3, 3)), np.zeros((3, 3))
+        self._wrench, self._totals = np.zeros((3, 2, 3)), np.zeros(ligament_kernel.N_TOTALS)
+        self._constants = self.fibers.law_constants() if self.fibers is not None else ()
 
     def apply(self, ev: Evaluation) -> None:
         if self.fibers is None:
             return
         qd = ev.qd
         tp, pp = ev.poses["tibia"], ev.poses["patella"]
-        R = np.stack([np.eye(3), tp.R, pp.R])
-        o = np.stack([np.zeros(3), tp.o, pp.o])
-        w = np.stack([np.zeros(3), tp.Jw @ qd, pp.Jw @ qd])
-        v = np.stack([np.zeros(3), tp.Jv @ qd, pp.Jv @ qd])
-        ob, ib = self.f_org_body, self.f_ins_body
-        ro = np.einsum("nij,nj->ni", R[ob], self.f_org)     # attachment − body origin
-        ri = np.einsum("nij,nj->ni", R[ib], self.f_ins)
-        d = (ri + o[ib]) - (ro + o[ob])
-        length = np.linalg.norm(d, axis=1)
-        u = d / length[:, None]
-        vo = v[ob] + _cross(w[ob], ro)
-        vi = v[ib] + _cross(w[ib], ri)
-        rate = np.einsum("ij,ij->i", u, vi - vo)
-        force = self.fibers.forces(length, rate)
+        R, o, w, v = self._R, self._o, self._w, self._v
+        R[1], R[2], o[1], o[2] = tp.R, pp.R, tp.o, pp.o
+        w[1], w[2], v[1], v[2] = tp.Jw @ qd, pp.Jw @ qd, tp.Jv @ qd, pp.Jv @ qd
+        fs = self.fibers
+        n = len(fs)
+        ro, ri, u = np.empty((n, 3)), np.empty((n, 3)), np.empty((n, 3))
+        length, force, k_fib = np.empty(n), np.empty(n), np.empty(n)
+        wrench, totals = self._wrench, self._totals
+        ligament_kernel.fiber_loads(
+            R, o, w, v, self.f_org, self.f_ins, self.f_org_body, self.f_ins_body,
+            *self._constants, ro, ri, u, length, force, k_fib, wrench, totals)
         ev.fiber_force, ev.fiber_u = force, u
-        ev.internal += float(np.sum(self.fibers.energy(length)))
-        k_fib = self.fibers.stiffness(length)
-        fu = force[:, None] * u              # on the origin body; −fu on the insertion's
-        F = self.f_S_org @ fu - self.f_S_ins @ fu
-        M = self.f_S_org @ _cross(ro, fu) - self.f_S_ins @ _cross(ri, fu)
-        K = (self.f_S_org + self.f_S_ins) @ k_fib
+        ev.internal += float(totals[ligament_kernel.ENERGY])
         for b, name in ((1, "tibia"), (2, "patella")):
-            wrench = ev.wrench[name]
-            wrench[0] += F[b]
-            wrench[1] += M[b]
-            ev.stiffness[name] += float(K[b])
-        F_tib = -fu[self.f_tib_tf].sum(axis=0)
+            body = ev.wrench[name]
+            body[0] += wrench[b, 0]
+            body[1] += wrench[b, 1]
+            ev.stiffness[name] += float(totals[ligament_kernel.STIFFNESS + b])
+        if ev.K is not None:
+            ev.K += self._stiffness(ev, ro, ri, u, force, length, k_fib)
+        F_tib = -(force[self.f_tib_tf] @ u[self.f_tib_tf])
         ev.ap_shear = float(F_tib @ tp.R[:, 0])
         ev.ligament_total = float(np.sum(force[self.f_tf]))
+
+    def _stiffness(self, ev: Evaluation, ro: np.ndarray, ri: np.ndarray, u: np.ndarray,
+                   force: np.ndarray, length: np.ndarray, k_fib: np.ndarray) -> np.ndarray:
+        """−∂Q/∂q of the fibres as straight springs between body points: Dᵀ K_f D with
+        D = ∂(insertion − origin)/∂q and K_f = k u uᵀ + (F/L)(I − u uᵀ) (axial stiffness
+        plus the string's lateral one); the change of the lever arms with the bodies'
+        rotation is left out (the quasi-static solver's secant updates carry it)."""
+        tp, pp = ev.poses["tibia"], ev.poses["patella"]
+        zero = np.zeros((3, tp.Jv.shape[1]))
+        Jv = np.stack([zero, tp.Jv, pp.Jv])
+        Jw = np.stack([zero, tp.Jw, pp.Jw])
+        ob, ib = self.f_org_body, self.f_ins_body
+
+        def point(body: np.ndarray, r: np.ndarray) -> np.ndarray:
+            """(n, 3, 12) ground velocity of each attachment per coordinate rate."""
+            w0, w1, w2 = Jw[body, 0], Jw[body, 1], Jw[body, 2]
+            r0, r1, r2 = r[:, 0, None], r[:, 1, None], r[:, 2, None]
+            return Jv[body] - np.stack([r1 * w2 - r2 * w1, r2 * w0 - r0 * w2,
+                                        r0 * w1 - r1 * w0], axis=1)
+
+        D = point(ib, ri) - point(ob, ro)
+        uu = u[:, :, None] * u[:, None, :]
+        lateral = force / length
+        Kf = (k_fib - lateral)[:, None, None] * uu + lateral[:, None, None] * np.eye(3)
+        n = D.shape[0]
+        return D.reshape(3 * n, -1).T @ (Kf @ D).reshape(3 * n, -1)
 
     def end_step(self, before: Mapping[str, Any], ev: Evaluation) -> None:
         """The tendon's moment arm about the helical axis of the tibia's motion in the step
