@@ -13,9 +13,10 @@ what a user waits for: start-up, FMU loading, geometry, every step, the results 
 tree gets its own FMU cache, warmed by one untimed short run (FMU build, numba compilation,
 extraction), so the timed runs measure the steady state a second run sees. Variants run
 round robin (repeat 1 of every variant, then repeat 2, ...) so drift hits all alike. Quoted:
-median wall time, the spread of the repeats, and the ratios the issue asks for (laxity
-explicit / quasi-static, passive flexion explicit / quasi-static, MLR wall / simulated
-time). With a baseline, each variant's results are also compared with the baseline's:
+median wall time, the spread of the repeats, the time of the same run stopped after one
+macro step (what a run costs besides stepping: start-up, FMU loading, geometry, the results
+file and its plot), and the ratios the issue asks for (laxity and passive flexion explicit
+/ quasi-static, whole runs and less their one-step times; MLR wall / simulated time). With a baseline, each variant's results are also compared with the baseline's:
 the largest difference of the TF and PF coordinates (deg, mm) and of the quadriceps force
 (% of its peak) over the run. The quasi-static solver's cost is per macro step and the
 explicit one's per simulated second (its sub-steps), so the quasi-static variants run both
@@ -37,6 +38,7 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import yaml
 from _common import REPO, load, machine, median, scenario_copy, spread, table
 
 #: name, shipped scenario, --set overrides, stop time (full, quick), macro step (None: the
@@ -118,12 +120,17 @@ def main() -> None:
     work = Path(tempfile.mkdtemp(prefix="kneecosim-solvers-"))
     print(f"machine: {machine()}\nload before: {load()}\nruns: {'quick' if args.quick else 'full'},"
           f" {args.repeats} repeat(s); files in {work}")
-    scenarios = {}
+    scenarios, fixed_scenarios = {}, {}
     for name, shipped, sets, stops, step in variants:
         stop = stops[1] if args.quick else stops[0]
-        steps = {} if step is None else {"step_size": step}
-        scenarios[name] = scenario_copy(REPO / "scenarios" / f"{shipped}.yaml", work,
-                                        name.replace(" ", "_"), stop_time=stop, **steps)
+        source = REPO / "scenarios" / f"{shipped}.yaml"
+        step = step or yaml.safe_load(source.read_text())["step_size"]
+        scenarios[name] = scenario_copy(source, work, name.replace(" ", "_"),
+                                        stop_time=stop, step_size=step)
+        # one macro step: what the run costs before and after stepping (start-up, FMU
+        # loading, geometry, the results file and its plot)
+        fixed_scenarios[name] = scenario_copy(source, work, "fixed_" + name.replace(" ", "_"),
+                                              stop_time=step, step_size=step)
     for label, tree in trees:                    # warm each tree's cache: build, compile
         warm = scenario_copy(REPO / "scenarios" / "passive_flexion.yaml", work,
                              f"warm_{label}", stop_time=0.05)
@@ -131,20 +138,26 @@ def main() -> None:
             run(tree, work / f"cache_{label}", warm, (f"knee.solver={solver}",),
                 work / f"warm_{label}.h5")
     walls: dict[tuple[str, str], list[float]] = {}
+    fixed: dict[tuple[str, str], list[float]] = {}
     for k in range(args.repeats):
         for name, _, sets, _, _ in variants:
             for label, tree in trees:
                 out = work / f"{label}_{name.replace(' ', '_')}.h5"
                 wall = run(tree, work / f"cache_{label}", scenarios[name], sets, out)
                 walls.setdefault((label, name), []).append(wall)
-                print(f"  repeat {k + 1}: {label:8s} {name:30s} {wall:7.1f} s", flush=True)
+                once = run(tree, work / f"cache_{label}", fixed_scenarios[name], sets,
+                           work / f"fixed_{label}.h5")
+                fixed.setdefault((label, name), []).append(once)
+                print(f"  repeat {k + 1}: {label:8s} {name:36s} {wall:7.1f} s "
+                      f"(one step: {once:.1f} s)", flush=True)
     rows = []
     for name, _, _, stops, _ in variants:
         stop = stops[1] if args.quick else stops[0]
         row = [name, f"{stop:g}"]
         for label, _ in trees:
             w = walls[(label, name)]
-            row += [f"{median(w):.1f}", f"{spread(w):.0f}%", f"{median(w) / stop:.2f}"]
+            row += [f"{median(w):.1f}", f"{spread(w):.0f}%", f"{median(w) / stop:.2f}",
+                    f"{median(fixed[(label, name)]):.1f}"]
         if args.baseline:
             row.append(f"{median(walls[('baseline', name)]) / median(walls[('this', name)]):.2f}")
             files = (work / f"this_{name.replace(' ', '_')}.h5",
@@ -155,7 +168,7 @@ def main() -> None:
         rows.append(row)
     header = ["variant", "simulated s"]
     for label, _ in trees:
-        header += [f"{label} wall s", "spread", "x real time"]
+        header += [f"{label} wall s", "spread", "x real time", "one step s"]
     if args.baseline:
         header += ["baseline / this", "max |this - baseline|", "after the settle phase"]
     print()
@@ -167,8 +180,11 @@ def main() -> None:
             for suffix in ("", " 50 ms"):
                 qs = walls.get((label, f"{model} quasi-static{suffix}"))
                 if ex and qs:
+                    f_ex = median(fixed[(label, f"{model} explicit")])
+                    f_qs = median(fixed[(label, f"{model} quasi-static{suffix}")])
                     print(f"{label}: {model} explicit / quasi-static{suffix} = "
-                          f"{median(ex) / median(qs):.1f}x")
+                          f"{median(ex) / median(qs):.1f}x whole runs, "
+                          f"{(median(ex) - f_ex) / (median(qs) - f_qs):.1f}x less one step")
     print(f"load after: {load()}")
 
 

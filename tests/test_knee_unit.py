@@ -3,6 +3,8 @@ against the in-process unit, conditions, and the Grand Challenge DM knee importe
 OpenSim-JAM."""
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
@@ -183,8 +185,10 @@ def test_fmu_run_equals_in_process_run(tmp_path):
     from orchestrator.results import read_results
     from orchestrator.run import run_scenario
     from conftest import REPO
+    # explicit at 10 ms steps: the FMU and the unit integrate alike, sub-step by sub-step
     text = (REPO / "scenarios" / "passive_flexion.yaml").read_text().replace(
-        "stop_time: 8.0", "stop_time: 0.3")
+        "stop_time: 8.0", "stop_time: 0.3").replace("solver: quasi_static", "solver: explicit")
+    text = re.sub(r"^step_size: .*$", "step_size: 0.01", text, flags=re.MULTILINE)
     (tmp_path / "fmu.yaml").write_text(text)
     (tmp_path / "inproc.yaml").write_text(text.replace("unit: knee", "unit: knee\n    backend: inprocess"))
     run_scenario(tmp_path / "fmu.yaml", tmp_path / "a.h5")

@@ -4,6 +4,7 @@ the runs, missing variables are skipped, bad files are named."""
 from __future__ import annotations
 
 import json
+import re
 import shutil
 from pathlib import Path
 from typing import Callable
@@ -33,10 +34,14 @@ def runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     text = (REPO / "scenarios" / "passive_flexion.yaml").read_text()
     text = text.replace("stop_time: 8.0", "stop_time: 1.0").replace(
         "unit: knee", "unit: knee\n    backend: inprocess")
+    # explicit at 10 ms steps, the dynamics these tests were written on (101 samples)
+    text = re.sub(r"^step_size: .*$", "step_size: 0.01", text, flags=re.MULTILINE)
     text = text[:text.index("record:")] + "record: {variables: all}\n"
     (where / "short.yaml").write_text(text)
-    run_scenario(where / "short.yaml", where / "intact.h5")
-    run_scenario(where / "short.yaml", where / "acl.h5", ["knee.condition=acl_deficient"])
+    explicit = ["knee.solver=explicit"]
+    run_scenario(where / "short.yaml", where / "intact.h5", explicit)
+    run_scenario(where / "short.yaml", where / "acl.h5",
+                 [*explicit, "knee.condition=acl_deficient"])
     return {"intact": where / "intact.h5", "acl": where / "acl.h5"}
 
 
