@@ -229,6 +229,39 @@ def cmd_citations(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def cmd_mechanisms(args: argparse.Namespace) -> int:
+    """The candidate causes a diagnosis can switch on, for each knee of a scenario (default:
+    the embedded natural knee)."""
+    from units import registry
+
+    from .candidates import knee_candidates, table
+    knees: list[tuple[str, dict]] = [("knee (embedded natural knee)", {})]
+    if args.scenario:
+        from .scenario import find_scenario, load_scenario
+        scenario = load_scenario(find_scenario(args.scenario), args.set)
+        knees = [(f"{name} ({scenario.path.name})", spec.unit_structure)
+                 for name, spec in scenario.instances.items() if spec.unit == "knee"]
+        if not knees:
+            raise InputError(f"{scenario.path}: no instance of unit 'knee'")
+    for title, structure in knees:
+        candidates = knee_candidates(registry.get("knee").declare(**structure))
+        print(f"# {title}: {len(candidates)} candidates")
+        print(table(candidates), end="")
+    return EXIT_OK
+
+
+def cmd_synthesize(args: argparse.Namespace) -> int:
+    """Measured data with a known cause hidden in it (orchestrator.synthesize)."""
+    from .study import load_study
+    from .synthesize import synthesize
+    truth = synthesize(load_study(args.study), args.hidden, args.noise, args.seed, args.output)
+    if not args.quiet:
+        for trial in truth["trials"]:
+            print(f"{trial['name']}: {Path(args.output) / trial['measured']}")
+        print(f"truth:  {Path(args.output) / 'truth.json'}")
+    return EXIT_OK
+
+
 def cmd_list(args: argparse.Namespace) -> int:
     from units import registry
 
@@ -372,6 +405,28 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("--bibtex", action="store_true", help="BibTeX entries instead of a list")
     with_set(q)
     q.set_defaults(func=cmd_citations)
+
+    q = sub.add_parser("mechanisms", help="the candidate causes of a misfit a diagnosis can "
+                       "switch on: id, strengths with unit, range and source")
+    q.add_argument("scenario", nargs="?", help="scenario file or name (its knees' ligament "
+                   "sets and models); default: the embedded natural knee")
+    with_set(q)
+    q.set_defaults(func=cmd_mechanisms)
+
+    q = sub.add_parser("synthesize", help="measured files of a study's trials with a known "
+                       "cause hidden in them, and truth.json")
+    q.add_argument("study", help="study file (kneecosim_study: 1)")
+    q.add_argument("--hidden", required=True, metavar="ID[:NAME=VALUE,...]",
+                   help="the candidate switched on and its strengths, e.g. "
+                   "loss:ACL:fraction=1 ('kneecosim mechanisms' lists them)")
+    q.add_argument("--noise", action="append", default=[], metavar="CHANNEL=SIGMA",
+                   help="noise of one channel, e.g. knee.tf.anterior=0.1mm or "
+                   "knee.quadriceps.force=2%% (repeatable; defaults by unit)")
+    q.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    q.add_argument("-o", "--output", required=True, type=Path, help="folder for the "
+                   "measured files and truth.json")
+    q.add_argument("--quiet", action="store_true", help="print nothing on success")
+    q.set_defaults(func=cmd_synthesize)
 
     q = sub.add_parser("list", help="units, scenarios and parameter sets")
     q.set_defaults(func=cmd_list)

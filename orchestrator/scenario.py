@@ -142,7 +142,7 @@ def load_scenario(path: Path | str, overrides: Iterable[str] = ()) -> Scenario:
     data = doc.data if doc.data is not None else {}
     if isinstance(data, dict) and data.get("record") == "all":  # short for {variables: all}
         data = {**data, "record": {"variables": "all"}}
-    problems = _schema_problems(doc, data)
+    problems = schema_problems(doc, data)
     if problems:
         raise ScenarioError(problems)
     data = copy.deepcopy(data)
@@ -156,8 +156,9 @@ def load_scenario(path: Path | str, overrides: Iterable[str] = ()) -> Scenario:
     return _resolve(path, doc, data, list(overrides))
 
 
-def _schema_problems(doc: Document, data: Any) -> list[str]:
-    validator = jsonschema.Draft202012Validator(SCHEMA)
+def schema_problems(doc: Document, data: Any, schema: dict = SCHEMA) -> list[str]:
+    """Every way ``data`` (read from ``doc``) breaks ``schema``, each at its file:line."""
+    validator = jsonschema.Draft202012Validator(schema)
     problems = []
     for error in validator.iter_errors(data):
         path = tuple(error.absolute_path)
