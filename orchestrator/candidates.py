@@ -142,6 +142,15 @@ def knee_candidates(declaration: Declaration) -> list[Candidate]:
                           "resections of the MLR specimens",
                           tuple(f"ligament.{p}.stiffness" for p in present), "lose"),),
                 ("Ali2017",)))
+    names = {p.name for p in declaration.parameters}
+    for group in ("hamstrings", "gastrocnemius"):
+        if f"cocontraction.{group}" in names:
+            out.append(Candidate(
+                f"cocontraction:{group}", "cocontraction", group, "knee",
+                f"the {group} pull with the quadriceps (a subject's or operator's guarding)",
+                (Strength("ratio", "1", (0.0, 0.5), "Li1999: 80 N of hamstrings against "
+                          "200 N of quadriceps; co-activation of 10-40 % is reported",
+                          (f"cocontraction.{group}",), "add"),), ("Li1999",)))
     out.append(Candidate(
         "contact_modulus:cartilage", "contact_modulus", "cartilage", "knee",
         "the contact layers are stiffer or softer than the model's",

@@ -45,12 +45,15 @@ def state(unit) -> tuple[np.ndarray, np.ndarray]:
 def test_default_list_is_every_mechanism(unit):
     assert [m.name for m in unit.mechanisms] == list(mechanisms.DEFAULT)
     assert set(mechanisms.DEFAULT) == {"articular_contact", "ligaments", "muscles",
-                                       "external_loads", "gravity", "numerical_damping"}
+                                       "cocontraction", "external_loads", "gravity",
+                                       "numerical_damping"}
 
 
 def test_composed_force_is_the_sum_of_the_contributions(unit, state):
     q, qd = state
     parts = unit.contributions(q, qd)
+    # every mechanism acts, but co-contraction, at its default of zero
+    assert not np.any(parts.pop("cocontraction"))
     assert all(np.any(Q) for Q in parts.values()), {n: np.any(Q) for n, Q in parts.items()}
     M, Q = unit.generalized_forces(q, qd)
     inertial = unit.mb.generalized_forces(unit.mb.poses(q), q, qd, {}, np.zeros(3))

@@ -14,11 +14,13 @@ KNOWN = {
     "articular_contact": "articular_contact:ArticularContact",
     "ligaments": "ligaments:Blankevoort1991Ligaments",
     "muscles": "muscles:MuscleSet",
+    "cocontraction": "cocontraction:Cocontraction",
     "external_loads": "external_loads:AnkleLoads",
     "gravity": "gravity:Gravity",
     "numerical_damping": "numerical_damping:NumericalDamping",
 }
-#: the knee of Ali2017: everything, in the order the loads are summed
+#: the knee of Ali2017: everything, in the order the loads are summed (co-contraction after
+#: the muscles, whose quadriceps force it follows; at its default of zero it does nothing)
 DEFAULT = tuple(KNOWN)
 
 
