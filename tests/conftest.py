@@ -28,6 +28,20 @@ def _fmu_cache(tmp_path_factory: pytest.TempPathFactory) -> None:
     os.environ["KNEECOSIM_CACHE"] = str(tmp_path_factory.mktemp("kneecosim-cache"))
 
 
+@pytest.fixture(scope="session")
+def knee_at_30():
+    """A quasi-static knee at 30 deg of flexion under 40 N of quadriceps, to evaluate at
+    states of one's own (tests must not step it)."""
+    import math
+
+    from units.knee.unit import KneeUnit
+    unit = KneeUnit({"solver": "quasi_static"})
+    unit.u["quadriceps.applied_force"] = 40.0
+    unit.u["prescribed.tf.flexion"] = math.radians(30.0)
+    unit.initialize(0.0)
+    return unit
+
+
 # pythonfmu 0.7's export library finalizes its own interpreter state from a C++ static
 # destructor when the process exits. After a few hundred FMU instances in one process (this
 # suite), that teardown sometimes corrupts the heap and glibc aborts *after* every test has

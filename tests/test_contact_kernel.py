@@ -4,8 +4,6 @@ perturbed poses with velocities (rim cells, culling, friction), and a ball in a 
 Hunt-Crossley damping, both pressure laws, culling on and off."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 from test_contact import I3, O3, ball_cap, icosphere, pair, submesh
@@ -13,7 +11,6 @@ from test_contact import I3, O3, ball_cap, icosphere, pair, submesh
 from units.knee.contact import ContactModel
 from units.knee.distance_field import DistanceField
 from units.knee.dynamics import N_Q
-from units.knee.unit import KneeUnit
 
 
 def reference(cm: ContactModel, R_c, p_c, R_t, p_t, v_c=None, w_c=None, v_t=None, w_t=None):
@@ -79,12 +76,8 @@ def same(r, ref) -> None:
 
 
 @pytest.fixture(scope="module")
-def knee() -> KneeUnit:
-    unit = KneeUnit({"solver": "quasi_static"})
-    unit.u["quadriceps.applied_force"] = 40.0
-    unit.u["prescribed.tf.flexion"] = math.radians(30.0)
-    unit.initialize(0.0)
-    return unit
+def knee(knee_at_30):
+    return knee_at_30
 
 
 def test_kernel_matches_whole_array_contact_on_the_knee(knee):

@@ -4,14 +4,11 @@ poses and velocities: tensions (toe, linear, slack and damped fibres), unit vect
 per-body wrenches, stiffness and elastic energy."""
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pytest
 
 from units.knee.dynamics import N_Q
 from units.knee.mechanisms.base import Evaluation
-from units.knee.unit import KneeUnit
 
 
 def reference(lig, ev: Evaluation) -> dict:
@@ -45,12 +42,8 @@ def reference(lig, ev: Evaluation) -> dict:
 
 
 @pytest.fixture(scope="module")
-def knee() -> KneeUnit:
-    unit = KneeUnit({"solver": "quasi_static"})
-    unit.u["quadriceps.applied_force"] = 40.0
-    unit.u["prescribed.tf.flexion"] = math.radians(30.0)
-    unit.initialize(0.0)
-    return unit
+def knee(knee_at_30):
+    return knee_at_30
 
 
 def test_kernel_matches_whole_array_ligaments(knee):
