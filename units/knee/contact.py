@@ -72,22 +72,8 @@ from .contact_kernel import (
     STIFFNESS,
 )
 from .distance_field import DistanceField
+from .dynamics import _cross3
 from .model import ContactPair
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b along the last axis; np.cross spends more on axis bookkeeping than on the
-    arithmetic for the array sizes of one contact step."""
-    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
-    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
-    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
-
-
-def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a × b of two 3-vectors, without ``_cross``'s array bookkeeping."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def confined_modulus(youngs_modulus: float, poissons_ratio: float) -> float:

@@ -53,8 +53,8 @@ SOLVERS = ("explicit", "quasi_static")
 #: value references and saved results follow it); a name no pattern matches comes after the
 #: matched ones, in mechanism order.
 _PARAMETER_ORDER = (
-    "condition", "prescribe", "solver", "equilibrium_tolerance", "gravity.x", "gravity.y", "gravity.z", "mass_scaling",
-    "numerical_damping", "undamped", "time_step_safety", "max_substeps", "friction",
+    "condition", "prescribe", "solver", "equilibrium_tolerance", "gravity.x", "gravity.y",
+    "gravity.z", "mass_scaling", "numerical_damping", "undamped", "time_step_safety", "max_substeps", "friction",
     "contact_damping", "youngs_modulus", "poissons_ratio", "distance_field_cache",
     "distance_field_spacing", "quadriceps_mode", "quadriceps_stiffness",
     "quadriceps_servo_damping", "ankle_distance", "kinetic_energy_limit")
@@ -190,8 +190,9 @@ class KneeUnit(Unit):
         self._input_names = sorted(self.u)
         self._input_vector, self._secant = None, None
         if p["solver"] == "quasi_static":
-            self._equilibrium(t0)
-        self._ev = self.evaluate(self.q, self.qd)
+            self._equilibrium(t0)                   # sets self._ev
+        else:
+            self._ev = self.evaluate(self.q, self.qd)
         for m in self.mechanisms:
             m.start(self._ev)
         self._publish(self._ev)
