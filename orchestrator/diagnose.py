@@ -23,7 +23,8 @@ The method, in the order it runs (every model evaluation through the log and the
 4. **Ambiguity.** A candidate whose fit explains the data as well as the best (Δχ², over the
    residual variance factor, below the χ²(1) 95 % quantile) makes the verdict ``ambiguous``:
    no guess between them; the report names the held-out trial whose predictions of the two
-   differ most. Each candidate's collinearity index with the first cause (Brun et al. 2001,
+   differ most, and the trial of a menu the study's rig could run that would separate them
+   (``separating``). Each candidate's collinearity index with the first cause (Brun et al. 2001,
    of their signatures at zero) is in the ranking: a high index with a clearly worse fit
    means the data separate them only through the model's nonlinearity.
 5. **Gain** on the holdout trials only: 1 − RMS_after/RMS_before of their normalized residual,
@@ -49,14 +50,13 @@ from .candidates import Candidate, instance_todays, knee_candidates, switch_on
 from .diagnosis_statistics import ALPHA, Score, channel_report, collinearity, gain, score_test
 from .pool import make_pool
 from .scenario import load_scenario
+from .separating import difference, proposals
 from .study import Study
 from .trial_model import EvaluationCache, TrialModel, evaluate, trial_model
 
 STEP = 0.1
 FITTED = 4
 EXPLAINED = 0.5
-#: two fitted causes whose predictions on a trial differ by this RMS (× noise) are told apart
-SEPARATES = 2.0
 ITERATIONS = 8
 
 
@@ -68,6 +68,8 @@ class Fit:
     jacobian: np.ndarray | None = None
     residual: np.ndarray | None = None
     evaluations: int = 0
+    #: this candidate's first column in ``jacobian`` (a joint fit holds both causes')
+    column: int = 0
 
     @property
     def k(self) -> int:
@@ -76,6 +78,20 @@ class Fit:
     @property
     def aic(self) -> float:
         return self.chi2 + 2.0 * self.k
+
+
+    def covariance(self, phi: float = 1.0) -> np.ndarray | None:
+        """The strengths' covariance from the Gauss-Newton Jacobian (of the joint fit, if
+        any), scaled by the residual variance factor ``phi`` (≥ 1: a fit left beyond noise
+        widens its intervals, as the score test's F form does); None if singular."""
+        J = self.jacobian
+        if J is None or J.shape[1] < self.column + self.k:
+            return None
+        try:
+            full = phi * np.linalg.inv(J.T @ J)
+        except np.linalg.LinAlgError:
+            return None
+        return full[self.column:self.column + self.k, self.column:self.column + self.k]
 
 
 @dataclass
@@ -93,6 +109,8 @@ class Diagnosis:
     evaluations: int = 0
     computed: int = 0
     wall_time_s: float = 0.0
+    #: the residual variance factor of the final fit, max(1, χ²/(N − k))
+    phi: float = 1.0
     #: per trial name, the model's samples before and after (for the figures)
     before: dict[str, Any] = field(default_factory=dict)
     after: dict[str, Any] = field(default_factory=dict)
@@ -235,6 +253,7 @@ class Diagnoser:
         significant = [s for s in scores if s.p_adjusted < ALPHA]
         fits: list[Fit] = []
         causes: list[Fit] = []
+        phi = 1.0
         ambiguous: list[str] = []
         separating: dict[str, Any] = {}
         if significant:
@@ -281,12 +300,12 @@ class Diagnoser:
             before_runs.update({m.name: r for m, r in zip(self.holdout_models, hb)})
             after_runs.update({m.name: r for m, r in zip(self.holdout_models, ha)})
             holdout.update(gain(self.holdout_models, hb, ha))
-            if ambiguous:
-                separating = self.separate(causes[0], [f for f in fits
-                                                       if f.candidate.id in ambiguous], ha)
+        if ambiguous:
+            separating = self.separate(causes[0], [f for f in fits
+                                                   if f.candidate.id in ambiguous])
         return Diagnosis(verdict, causes, ambiguous, scores, fits, chi0, P.n, fit_report,
                          holdout, separating, self.ev.done, self.ev.computed,
-                         time.perf_counter() - start, before_runs, after_runs)
+                         time.perf_counter() - start, phi, before_runs, after_runs)
 
     def _final_runs(self, models: Sequence[TrialModel], causes: Sequence[Fit]
                     ) -> list[dict[str, np.ndarray]]:
@@ -444,33 +463,38 @@ class Diagnoser:
         if joint.chi2 + 2.0 * (best.k + s.G.shape[1]) >= best.aic or \
                 lr < stats.chi2.ppf(1.0 - ALPHA, s.G.shape[1]):
             return None
-        # the joint fit's values: both candidates'
+        # the joint fit's values and Jacobian: both candidates'
         best.values = joint.values[best.candidate.id]
-        second = Fit(s.candidate, joint.values[s.candidate.id], joint.chi2, joint.jacobian,
-                     joint.residual, joint.evaluations)
-        return second
+        best.jacobian, best.column = joint.jacobian, 0
+        return Fit(s.candidate, joint.values[s.candidate.id], joint.chi2, joint.jacobian,
+                   joint.residual, joint.evaluations, column=best.k)
 
-    def separate(self, best: Fit, others: Sequence[Fit],
-                 best_runs: Sequence[dict[str, np.ndarray]]) -> dict[str, Any]:
-        """Per ambiguous candidate, the holdout trial and channel where its fitted prediction
-        and the best's differ most (in noise units)."""
-        out = {}
-        runs = self.runs(self.holdout_models, [[(o.candidate, o.values)] for o in others])
-        for o, run in zip(others, runs):
-            if isinstance(run, str):
+    def separate(self, best: Fit, others: Sequence[Fit]) -> dict[str, Any]:
+        """Per ambiguous candidate: the holdout trial and channel where its fitted prediction
+        and the best's differ most (in noise units), and the same over the menu of trials
+        the study could add (``separating.proposals``), with the best of them."""
+        menu = proposals([*self.fit_models, *self.holdout_models])
+        out: dict[str, Any] = {}
+        settings = [[(f.candidate, f.values)] for f in (best, *others)]
+        for key, models in (("holdout", self.holdout_models), ("proposed", menu)):
+            if not models:
                 continue
-            best_where, most = None, 0.0
-            for m, a, b in zip(self.holdout_models, best_runs, run):
-                ra, rb = m.reduce(a), m.reduce(b)
-                for c in m.channels:
-                    d = float(np.sqrt(np.mean(((ra[c.name] - rb[c.name])
-                                               / m.compare.s[c.name]) ** 2)))
-                    if d > most:
-                        best_where, most = (m.name, c.name), d
-            separates = best_where is not None and most >= SEPARATES
-            out[o.candidate.id] = {"trial": best_where[0] if separates else None,
-                                   "channel": best_where[1] if separates else None,
-                                   "rms_difference_in_noise": most}
+            runs = self.runs(models, settings)
+            if isinstance(runs[0], str):
+                continue
+            for o, run in zip(others, runs[1:]):
+                if isinstance(run, str):
+                    continue
+                where = {m.name: difference([m], [a], [b])
+                         for m, a, b in zip(models, runs[0], run)}
+                top, model = max(zip(where.values(), models),
+                                 key=lambda wm: wm[0]["rms_difference_in_noise"])
+                entry = out.setdefault(o.candidate.id, {"holdout": None, "proposed": None})
+                entry[key] = top
+                if key == "proposed":     # what to add to the study to run it
+                    entry[key] = {**top, "set": model.trial.overrides[-2:],
+                                  "menu": {n: w["rms_difference_in_noise"]
+                                           for n, w in where.items()}}
         return out
 
 

@@ -19,15 +19,33 @@ if TYPE_CHECKING:
     from .study import Study
 
 
-def _parameters(fit: "Fit") -> dict[str, Any]:
+def _separation(entry: dict[str, Any]) -> str:
+    """What would tell one ambiguous candidate from the cause, in a sentence."""
+    held, menu = entry.get("holdout"), entry.get("proposed")
+    parts = []
+    if held is not None:
+        verb = "separates it" if held["separates"] else "does not separate it"
+        parts.append(f"the held-out trial {held['trial']} {verb} (their predictions of "
+                     f"{held['channel']} differ by {held['rms_difference_in_noise']:.1f} × "
+                     "noise RMS)")
+    if menu is not None and menu["separates"]:
+        parts.append(f"adding the trial {menu['trial']} ({', '.join(menu['set'])}) would: "
+                     f"there {menu['channel']} differs by {menu['rms_difference_in_noise']:.1f}"
+                     f" × noise (Δχ² {menu['delta_chi2']:.0f})")
+    elif menu is not None:
+        parts.append(f"{'nor does any' if parts else 'no'} trial the rig could add"
+                     f"{'' if parts else ' separates it'} (best: {menu['trial']}, "
+                     f"{menu['rms_difference_in_noise']:.2f} × noise RMS): on every trial of "
+                     "the menu the two fitted causes make the same knee")
+    else:
+        parts.append("the study's rigs offer no menu of extra trials; add one that loads "
+                     "the structures the two differ in")
+    return "; ".join(parts) + "."
+
+
+def _parameters(fit: "Fit", phi: float) -> dict[str, Any]:
     out = {}
-    J = fit.jacobian
-    cov = None
-    if J is not None and J.shape[1] == len(fit.candidate.strengths):
-        try:
-            cov = np.linalg.inv(J.T @ J)
-        except np.linalg.LinAlgError:
-            cov = None
+    cov = fit.covariance(phi)
     for j, s in enumerate(fit.candidate.strengths):
         value = fit.values.get(s.name, 0.0)
         half = 1.96 * float(np.sqrt(max(cov[j, j], 0.0))) if cov is not None else float("nan")
@@ -62,13 +80,13 @@ def as_json(d: "Diagnosis", solver_overrides: Sequence[str]) -> dict[str, Any]:
     return {
         "verdict": d.verdict,
         "causes": [{"id": c.candidate.id, "family": c.candidate.family,
-                    "target": c.candidate.target, "parameters": _parameters(c)}
+                    "target": c.candidate.target, "parameters": _parameters(c, d.phi)}
                    for c in d.causes],
         "ambiguous_with": d.ambiguous_with,
         "separating_trials": d.separating,
         "ranking": ranking,
         "baseline": {"chi2": d.baseline_chi2, "compared_values": d.n},
-        "fit": _clean(d.fit_residuals),
+        "fit": {**_clean(d.fit_residuals), "variance_factor": d.phi},
         "holdout": _clean(d.holdout),
         "evaluations": d.evaluations,
         "evaluations_computed": d.computed,
@@ -97,6 +115,9 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
             params = ", ".join(f"{k} = {v['value']:.4g} {v['unit']} (95 % {v['ci95'][0]:.3g}"
                                f" to {v['ci95'][1]:.3g})" for k, v in c["parameters"].items())
             lines.append(f"- **{c['id']}**: {params}")
+        lines.append(f"\nIntervals from the fit's Jacobian, × √{d.phi:.2f} (the residual "
+                     "variance factor, at least 1); they do not hold the model's own error "
+                     "(its solver's, its geometry's), which can move a value by more.")
         rivals = sorted((f for f in d.fits if f.candidate.id not in
                          {c.candidate.id for c in d.causes}), key=lambda f: f.aic)
         best = min(d.causes, key=lambda f: f.aic)
@@ -114,18 +135,12 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
         lines.append(f"| {r['id']} | {r['statistic']:.3g} | {r['p_value']:.2g} | "
                      f"{r['p_adjusted']:.2g} | {aic} |")
     if d.ambiguous_with:
-        lines += ["", "## Ambiguous", "", f"Fitted, {', '.join(d.ambiguous_with)} explain the "
+        verb = "explains" if len(d.ambiguous_with) == 1 else "explain"
+        lines += ["", "## Ambiguous", "", f"Fitted, {', '.join(d.ambiguous_with)} {verb} the "
                   f"data as well as {d.causes[0].candidate.id} (Δχ² below the 95 % level); no "
                   "guess is made between them."]
-        for ident, where in d.separating.items():
-            if where["trial"]:
-                lines.append(f"- {ident}: the trial {where['trial']} ({where['channel']}) "
-                             f"separates it, by {where['rms_difference_in_noise']:.1f} × noise")
-            else:
-                lines.append(f"- {ident}: no trial of the study separates it (their "
-                             "predictions differ by at most "
-                             f"{where['rms_difference_in_noise']:.1f} × noise); add a trial "
-                             "that loads the structures the two differ in")
+        for ident, entry in d.separating.items():
+            lines.append(f"- {ident}: {_separation(entry)}")
     if d.holdout is not None:
         h = d.holdout
         lines += ["", "## Held-out trials", "",

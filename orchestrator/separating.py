@@ -1,0 +1,116 @@
+"""Which extra trial would tell apart causes that a study's data cannot: a menu of trials a
+lab could add, each predicted under every rival fit, ranked by how far the predictions part.
+
+A diagnosis that ends ``ambiguous`` has two (or more) fitted causes that explain the data
+equally well. The question a person then asks is what to measure next. The menu holds the
+trials that the study's own rigs can run and the study has not: for a laxity rig, its six
+tests at each flexion angle of ``MENU_ANGLES`` that no trial of the study holds, under the
+trial's other settings (the quadriceps load, the condition). Each proposal is a trial
+model without data: its "measured" grid is the fit trial's sampling interval over the
+proposal's schedule, its compared values are the rest segments of the schedule (the end of
+each settle and hold, as the data's rest segments are), and their noise the fit trial's per
+channel (σ/√n with the model's resolution in quadrature), so a difference between two fits'
+predictions reads in the same units as the residuals of the study.
+
+A proposal separates two fits when, on one of its channels, their predictions differ by
+``SEPARATES`` × noise RMS over its compared values — the criterion the holdout trials are
+judged by. Rigs without a menu (the muscle loading rig, gait) propose nothing; the holdout
+trials are then all the report can point to.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from units.rig.laxity import TESTS, LaxityRig, schedule
+
+from .measured import Measured
+from .scenario import load_scenario
+from .trial_model import Comparison, TrialModel
+
+#: two fitted causes whose predictions on a trial differ by this RMS (× noise) are told apart
+SEPARATES = 2.0
+#: the flexion angles a laxity rig can hold, deg: the dissertation's 0-60 and Harris2016's
+#: range, extended to the deep flexion the knee reaches (the quasi-static knee holds 140)
+MENU_ANGLES = (0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0, 105.0, 120.0, 135.0)
+#: of each settle and hold phase, the trailing part compared (s): at rest in the data
+REST_PART = 0.5
+
+
+def _rig(model: TrialModel) -> tuple[str, dict[str, Any]] | None:
+    scenario = load_scenario(model.trial.scenario, model.trial.overrides)
+    rigs = [n for n, s in scenario.instances.items() if s.unit == LaxityRig.name]
+    if len(rigs) != 1:
+        return None
+    p = {q.name: q.default for q in LaxityRig.parameters}
+    return rigs[0], {**p, **scenario.instances[rigs[0]].parameters}
+
+
+def _angles(p: dict[str, Any]) -> set[float]:
+    return {round(math.degrees(ph.angle), 6) for ph in schedule(p)}
+
+
+def proposals(models: Sequence[TrialModel]) -> list[TrialModel]:
+    """The menu: the six tests of the first fit trial with a laxity rig (under its other
+    settings) at each angle of ``MENU_ANGLES`` that no trial of ``models`` holds."""
+    rigs = {m.name: _rig(m) for m in models}
+    held = set().union(*(_angles(r[1]) for r in rigs.values() if r is not None))
+    first = next((m for m in models if m.trial.role == "fit" and rigs[m.name] is not None),
+                 None)
+    if first is None:
+        return []
+    rig, p = rigs[first.name]
+    return [_proposal(first, rig, {**p, "angles": f"{angle:g}", "tests": ",".join(TESTS)},
+                      angle) for angle in MENU_ANGLES if angle not in held]
+
+
+def _proposal(m: TrialModel, rig: str, p: dict[str, Any], angle: float) -> TrialModel:
+    phases = schedule(p)
+    stop = phases[-1].end
+    dt = float(np.median(np.diff(m.measured.time)))
+    t = np.arange(0.0, stop + 0.5 * dt, dt)
+    segments = []
+    for ph in phases:
+        if ph.kind in ("settle", "hold"):
+            a = int(np.searchsorted(t, ph.end - min(REST_PART, 0.5 * (ph.end - ph.start))))
+            b = int(np.searchsorted(t, ph.end - 1e-9))
+            if b > a:
+                segments.append((a, b))
+    n = np.array([b - a for a, b in segments], float)
+    trial = replace(m.trial, name=f"{m.name}@{angle:g}deg", measured=Path("(proposed)"),
+                    overrides=[*m.trial.overrides, f"{rig}.angles={p['angles']}",
+                               f"{rig}.tests={p['tests']}"],
+                    stop_time=stop, role="proposed", compare="rest")
+    measured = Measured(trial.measured, t, {c.name: np.zeros(t.size) for c in m.channels},
+                        {c.name: c.unit for c in m.channels})
+    compare = Comparison({c.name: np.zeros(len(segments)) for c in m.channels},
+                         {c.name: np.sqrt(c.sigma ** 2 / n + c.resolution ** 2)
+                          for c in m.channels},
+                         np.array([t[b - 1] for _, b in segments]), segments)
+    return TrialModel(trial, measured, [replace(c, trial=trial.name) for c in m.channels],
+                      "time", compare, list(m.overrides), stop, list(m.record))
+
+
+def difference(models: Sequence[TrialModel], a: Sequence[dict[str, np.ndarray]],
+               b: Sequence[dict[str, np.ndarray]]) -> dict[str, Any]:
+    """Where the predictions ``a`` and ``b`` (one run per model) differ most: the trial and
+    channel of the largest RMS difference over its compared values, in noise units, whether
+    that separates them, and the Δχ² that trial would put between them."""
+    where, most, chi2 = None, 0.0, {}
+    for m, ra, rb in zip(models, a, b):
+        pa, pb = m.reduce(ra), m.reduce(rb)
+        total = 0.0
+        for c in m.channels:
+            z = (pa[c.name] - pb[c.name]) / m.compare.s[c.name]
+            total += float(z @ z)
+            d = float(np.sqrt(np.mean(z ** 2)))
+            if d > most:
+                where, most = (m.name, c.name), d
+        chi2[m.name] = total
+    return {"trial": where and where[0], "channel": where and where[1],
+            "rms_difference_in_noise": most, "separates": most >= SEPARATES,
+            "delta_chi2": chi2[where[0]] if where is not None else 0.0}

@@ -1,0 +1,91 @@
+"""The menu of extra trials that would separate ambiguous causes (orchestrator/separating.py):
+what it proposes, and that its predicted difference is what running the proposal shows.
+The diagnosis that uses it end to end: tests/test_diagnose.py (the LCL case)."""
+from __future__ import annotations
+
+import math
+
+import h5py
+import hidden_effects as H
+import numpy as np
+import pytest
+import yaml
+
+from orchestrator.separating import MENU_ANGLES, difference, proposals
+from orchestrator.study import load_study
+from orchestrator.trial_model import trial_model
+from units.rig.laxity import TESTS, LaxityRig, schedule
+
+FIT = {"name": "fit", "scenario": "laxity", "stop_time": 8.0, "channels": H.CHANNELS,
+       "set": {"rig.angles": "30", "rig.tests": "anterior,varus", **H.RIG,
+               "knee.quadriceps.applied_force": 50.0}}
+HOLDOUT = {"name": "holdout", "scenario": "laxity", "stop_time": 5.5, "role": "holdout",
+           "channels": H.CHANNELS, "set": {"rig.angles": "15", "rig.tests": "anterior", **H.RIG}}
+
+
+def _models(tmp_path, trials):
+    for t in trials:
+        n = int(round(t["stop_time"] / 0.01)) + 1
+        with h5py.File(tmp_path / f"{t['name']}.h5", "w") as f:
+            f["time"] = np.linspace(0.0, t["stop_time"], n)
+            f["time"].attrs["unit"] = "s"
+            rng = np.random.default_rng(len(t["name"]))
+            for c in H.CHANNELS:
+                f[c.replace(".", "/", 1)] = 1e-4 * rng.standard_normal(n)
+                f[c.replace(".", "/", 1)].attrs["unit"] = "m" if "anterior" in c else "rad"
+    path = tmp_path / "study.yaml"
+    path.write_text(yaml.safe_dump({"kneecosim_study": 1, "trials": [
+        {**t, "measured": f"{t['name']}.h5"} for t in trials]}))
+    return [trial_model(t, ["knee.solver=quasi_static"]) for t in load_study(path).trials]
+
+
+def test_the_menu_holds_the_angles_the_study_does_not_with_all_six_tests(tmp_path):
+    fit, holdout = _models(tmp_path, [FIT, HOLDOUT])
+    menu = proposals([fit, holdout])
+    assert [m.name for m in menu] == [f"fit@{a:g}deg" for a in MENU_ANGLES
+                                      if a not in (15.0, 30.0)]
+    p = {q.name: q.default for q in LaxityRig.parameters}
+    p.update(settle_time=2.0, hold_time=1.5, tests=",".join(TESTS))
+    for m in menu:
+        # the fit trial's other settings (here the quadriceps load) come along
+        assert "knee.quadriceps.applied_force=50.0" in m.trial.overrides
+        assert m.trial.overrides[-1] == f"rig.tests={','.join(TESTS)}"
+        p["angles"] = m.trial.overrides[-2].split("=")[1]
+        phases = schedule(p)
+        assert m.stop_time == pytest.approx(phases[-1].end)
+        rests = [ph for ph in phases if ph.kind in ("settle", "hold")]
+        assert len(m.compare.segments) == len(rests) == 7
+        # compared: the trailing half second of each settle and hold, at the data's rate
+        for (a, b), ph in zip(m.compare.segments, rests):
+            t = m.measured.time
+            assert t[b - 1] < ph.end <= t[b - 1] + 0.0101
+            assert t[a] == pytest.approx(ph.end - 0.5, abs=0.011)
+        # its noise: the fit trial's, averaged over the segment like the data's
+        for c, cf in zip(m.channels, fit.channels):
+            n = m.compare.segments[0][1] - m.compare.segments[0][0]
+            assert m.compare.s[c.name][0] == pytest.approx(math.hypot(cf.sigma / math.sqrt(n),
+                                                                      cf.resolution))
+
+
+def test_a_menu_needs_a_laxity_rig(tmp_path):
+    flexion, = _models(tmp_path, [{**FIT, "scenario": "passive_flexion", "set": {}}])
+    assert proposals([flexion]) == []
+
+
+def test_the_predicted_difference_is_what_the_two_runs_show(tmp_path):
+    fit, = _models(tmp_path, [FIT])
+    proposal = next(m for m in proposals([fit]) if m.name == "fit@90deg")
+    intact = proposal.simulate([])
+    deficient = proposal.simulate(["knee.condition=acl_deficient"])
+    d = difference([proposal], [intact], [deficient])
+    # the anterior drawer (the first hold) is looser without the ACL
+    hold = proposal.compare.segments[1]
+    assert np.mean(deficient["knee.tf.anterior"][slice(*hold)]
+                   - intact["knee.tf.anterior"][slice(*hold)]) > 3e-4
+    a, b = proposal.reduce(intact), proposal.reduce(deficient)
+    z = {c: (a[c] - b[c]) / proposal.compare.s[c] for c in a}
+    rms = {c: float(np.sqrt(np.mean(v ** 2))) for c, v in z.items()}
+    assert d["separates"] and d["trial"] == "fit@90deg"
+    assert d["channel"] == max(rms, key=rms.get)
+    assert d["rms_difference_in_noise"] == pytest.approx(max(rms.values()))
+    assert d["delta_chi2"] == pytest.approx(sum(float(v @ v) for v in z.values()))
