@@ -17,7 +17,9 @@ The method, in the order it runs (every model evaluation through the log and the
    consistent: ``explained_by_noise``, nothing fitted.
 3. **Fits.** The ``FITTED`` most significant candidates fitted, their strengths inside their
    ranges, by a bounded Gauss-Newton (Levenberg-Marquardt) whose finite-difference columns run
-   in parallel, from the linear estimate and from half of it. Ranked by AIC = χ² + 2k.
+   in parallel, from the linear estimate and from half of it (a strength with no signature
+   at zero, which only modulates another, from midway into each side of its range); a run
+   the knee cannot solve is a rejected step. Ranked by AIC = χ² + 2k.
    A second cause is added only when, on what the first leaves, its score test passes the
    same corrected level and the joint fit lowers the AIC.
 4. **Ambiguity.** A candidate whose fit explains the data as well as the best (Δχ², over the
@@ -57,7 +59,11 @@ from .trial_model import EvaluationCache, TrialModel, evaluate, trial_model
 STEP = 0.1
 FITTED = 4
 EXPLAINED = 0.5
-ITERATIONS = 8
+ITERATIONS = 16
+#: finite-difference step of a fit, × the strength's range: small against the curvature of
+#: the misfit along a correlated pair (a thigh-calf scale and onset), large against the
+#: quasi-static solver's own noise (its tolerance moves a value by micrometres)
+FD_STEP = 0.005
 
 
 @dataclass
@@ -199,6 +205,23 @@ def candidate_sets(models: Sequence[TrialModel], candidate: Candidate,
                 m.trial.scenario, [*m.trial.overrides, *m.overrides]), candidate.unit)
         out.append(switch_on(_TODAY[key], candidate, values))
     return out
+
+
+def _starts(G: np.ndarray, r0: np.ndarray, lo: np.ndarray, hi: np.ndarray
+            ) -> list[np.ndarray]:
+    """The two starting points of a fit: the linear estimate from the signatures and half
+    of it. A strength whose signature is nil (it only modulates another: a thigh-calf
+    contact's onset does nothing while its scale is zero) has no estimate; the two starts
+    put it midway into each side of its range instead."""
+    est = np.clip(np.linalg.lstsq(G, r0, rcond=None)[0], lo, hi)
+    starts = [est, 0.5 * est]
+    norms = np.linalg.norm(G, axis=0)
+    for j in np.flatnonzero(norms <= 1e-9 * max(float(norms.max()), 1e-300)):
+        sides = (0.5 * lo[j], 0.5 * hi[j]) if lo[j] < 0.0 < hi[j] else (
+            lo[j] + 0.25 * (hi[j] - lo[j]), lo[j] + 0.75 * (hi[j] - lo[j]))
+        for x, side in zip(starts, sides):
+            x[j] = side
+    return starts
 
 
 def _steps(candidate: Candidate) -> dict[str, float]:
@@ -360,49 +383,47 @@ class Diagnoser:
             lo = np.array([st.range[0] for _, st in names])
             hi = np.array([st.range[1] for _, st in names])
             G = np.column_stack([s.G for s in group])
-            est = np.clip(np.linalg.lstsq(G, r0, rcond=None)[0], lo, hi)
             states += [{"names": names, "lo": lo, "hi": hi, "x": x0, "lam": 1e-3,
                         "chi2": math.inf, "J": None, "res": None, "evals": 0, "done": False}
-                       for x0 in (est, 0.5 * est)]
+                       for x0 in _starts(G, r0, lo, hi)]
         for _ in range(ITERATIONS):
             live = [s for s in states if not s["done"]]
             if not live:
                 break
             # the point and its finite-difference columns, for every live state at once
-            settings, index = [], []
-            for si, s in enumerate(live):
+            settings = []
+            for s in live:
                 pts = [s["x"]] + [s["x"] + np.eye(len(s["x"]))[j] * self._h(s, j)
                                   for j in range(len(s["x"]))]
-                for pt in pts:
-                    settings.append(self._setting(s["names"], pt))
-                    index.append(si)
+                settings += [self._setting(s["names"], pt) for pt in pts]
             runs = self.runs(self.fit_models, settings)
             pos = 0
-            for si, s in enumerate(live):
+            for s in live:
                 k = len(s["x"])
                 chunk = runs[pos:pos + k + 1]
                 pos += k + 1
                 s["evals"] += k + 1
-                if any(isinstance(c, str) for c in chunk):
-                    s["done"] = True
+                failed = any(isinstance(c, str) for c in chunk)
+                res = None if failed else P.residual(chunk[0])
+                chi2 = math.inf if failed else float(res @ res)
+                if s["J"] is not None and chi2 > s["chi2"]:
+                    # worse, or a run the knee could not solve (near the edge of what it
+                    # holds): rejected; a shorter step from the last accepted point
+                    s["lam"] *= 10.0
+                    s["done"] = s["lam"] > 1e6
+                    s["x"] = self._step(s)
                     continue
-                res = P.residual(chunk[0])
-                chi2 = float(res @ res)
-                if chi2 > s["chi2"] and s.get("prev") is not None:      # reject, damp more
-                    s["x"], s["lam"] = s["prev"], s["lam"] * 10.0
-                    if s["lam"] > 1e6:
-                        s["done"] = True
+                if failed:                       # the start itself: nothing to go back to
+                    s["done"] = True
                     continue
                 J = np.column_stack([(P.vector(c) - P.vector(chunk[0])) / self._h(s, j)
                                      / P.s for j, c in enumerate(chunk[1:])])
                 improvement = s["chi2"] - chi2
                 s.update(chi2=chi2, J=J, res=res, prev=s["x"].copy())
-                A = J.T @ J
-                step = np.linalg.solve(A + s["lam"] * np.diag(np.diag(A) + 1e-12), J.T @ res)
-                s["x"] = np.clip(s["x"] + step, s["lo"], s["hi"])
                 s["lam"] = max(1e-6, s["lam"] / 3.0)
+                s["x"] = self._step(s)
                 small = np.all(np.abs(s["x"] - s["prev"]) <= 1e-3 * (s["hi"] - s["lo"]))
-                if small or 0.0 <= improvement < 1e-3 * max(1.0, chi2):
+                if small or improvement < 1e-3 * max(1.0, chi2):
                     s["done"] = True
         fits = []
         for gi, group in enumerate(groups):
@@ -419,9 +440,17 @@ class Diagnoser:
                             s["chi2"], s["J"], s["res"], sum(p["evals"] for p in pair)))
         return fits
 
+    @staticmethod
+    def _step(s: dict) -> np.ndarray:
+        """The next point: a Levenberg-Marquardt step from the last accepted one, within
+        the strengths' ranges."""
+        J, A = s["J"], s["J"].T @ s["J"]
+        step = np.linalg.solve(A + s["lam"] * np.diag(np.diag(A) + 1e-12), J.T @ s["res"])
+        return np.clip(s["prev"] + step, s["lo"], s["hi"])
+
     def _h(self, s: dict, j: int) -> float:
         width = s["hi"][j] - s["lo"][j]
-        h = 0.02 * width
+        h = FD_STEP * width
         return -h if s["x"][j] + h > s["hi"][j] else h
 
     @staticmethod

@@ -7,7 +7,9 @@ seed), hidden in data that the *explicit* knee synthesizes (numerical damping 5 
 noise seed) for the laxity study of issue 13: fit at 0, 30 and 60 deg, holdout at 15 and
 45 deg, six tests each, 2 s settle and 1.5 s holds; for the families that need the
 quadriceps loaded, the loaded laxity study (200 N, drawers at 30/60/90 deg, holdout 45 deg,
-the patella's pose among the channels). The diagnosis sees the study without the explicit
+the patella's pose among the channels); for thigh-calf contact, which acts past ~130 deg, a
+deep-flexion drawer study (30/90/130/140 deg, holdout 135 deg), the laxity of a subject whose
+calf can touch the thigh. The diagnosis sees the study without the explicit
 settings: the shipped quasi-static laxity scenario, all candidates.
 
 What counts as right (``judge``): the hidden id is the cause, or is among the causes of an
@@ -27,12 +29,13 @@ from typing import Any
 import numpy as np
 import yaml
 
-#: families laxity data show, and those that need the quadriceps loaded (co-contraction
-#: follows its force, the extensor geometry shows in the patella's pose under it); thigh-calf
-#: contact needs flexion past 130 deg, which no trial of the suite reaches yet
+#: families laxity data show, those that need the quadriceps loaded (co-contraction
+#: follows its force, the extensor geometry shows in the patella's pose under it) and the
+#: one that needs deep flexion (appended last: a family's place seeds its draws)
 FAMILIES = ("reference_strain", "stiffness", "attachment", "loss", "meniscus",
-            "cocontraction", "extensor")
+            "cocontraction", "extensor", "thigh_calf_contact")
 LOADED = ("cocontraction", "extensor")
+DEEP = ("thigh_calf_contact",)
 RIG = {"rig.settle_time": 2.0, "rig.hold_time": 1.5}
 EXPLICIT = {"knee.solver": "explicit", "knee.numerical_damping": 5}
 CHANNELS = ["knee.tf.anterior", "knee.tf.internal", "knee.tf.varus"]
@@ -51,6 +54,17 @@ LOADED_TRIALS = [
     {"name": "holdout", "scenario": "laxity", "stop_time": 8.0, "role": "holdout",
      "channels": CHANNELS + PATELLA,
      "set": {"rig.angles": "45", "rig.tests": "anterior,posterior", **RIG, **QUADRICEPS}}]
+#: the deep-flexion drawer study: at 140 deg under a thigh-calf force the quasi-static knee's
+#: line search stalls at 0.10-0.15 N on tf.anterior (measured; 0.34 N at 143 deg: the
+#: contact's force is not smooth below that), so the deepest angle is 140 deg and the
+#: equilibrium tolerance 0.3 N (at the drawer's 59 N/mm there, 5 um; below the model's
+#: 20 um resolution at any stiffness above 15 N/mm)
+DEEP_SET = {"rig.tests": "anterior,posterior", **RIG, "knee.equilibrium_tolerance": 0.3}
+DEEP_TRIALS = [
+    {"name": "fit", "scenario": "laxity", "stop_time": 33.4, "channels": CHANNELS,
+     "set": {"rig.angles": "30,90,130,140", **DEEP_SET}},
+    {"name": "holdout", "scenario": "laxity", "stop_time": 11.5, "role": "holdout",
+     "channels": CHANNELS, "set": {"rig.angles": "135", **DEEP_SET}}]
 DETECTABLE = 30.0
 CLEAN = "cocontraction:hamstrings:ratio=0"
 
@@ -78,6 +92,12 @@ def draw(seed: int, family: str) -> Case:
         side = hi if (lo == 0.0 or (hi > 0.0 and rng.random() < 0.5)) else lo
         values.append(f"{s.name}={side * rng.uniform(0.3, 1.0):.6g}")
     return Case(seed, family, f"{c.id}:{','.join(values)}", c.id)
+
+
+def trials_of(family: str) -> list[dict]:
+    """The study a family's cases are diagnosed on."""
+    return (LOADED_TRIALS if family in LOADED else DEEP_TRIALS if family in DEEP
+            else TRIALS)
 
 
 def write_study(folder: Path, name: str, trials: list[dict], explicit: bool,
@@ -108,7 +128,7 @@ def run(case: Case, folder: Path, workers: int = 0) -> dict[str, Any]:
     from orchestrator.study import load_study
     from orchestrator.synthesize import synthesize
     folder.mkdir(parents=True, exist_ok=True)
-    trials = LOADED_TRIALS if case.family in LOADED else TRIALS
+    trials = trials_of(case.family)
     if not (folder / "data" / "truth.json").is_file():
         try:
             synthesize(load_study(write_study(folder, "synth.yaml", trials, True)),
