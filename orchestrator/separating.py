@@ -46,8 +46,7 @@ def _rig(model: TrialModel) -> tuple[str, dict[str, Any]] | None:
     rigs = [n for n, s in scenario.instances.items() if s.unit == LaxityRig.name]
     if len(rigs) != 1:
         return None
-    p = {q.name: q.default for q in LaxityRig.parameters}
-    return rigs[0], {**p, **scenario.instances[rigs[0]].parameters}
+    return rigs[0], LaxityRig.declare().resolve(scenario.instances[rigs[0]].parameters)
 
 
 def _angles(p: dict[str, Any]) -> set[float]:

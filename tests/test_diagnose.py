@@ -156,3 +156,17 @@ def test_hdf5_channel_without_unit_and_other_formats_are_refused(tmp_path):
     other.write_text("")
     with pytest.raises(InputError, match=r"m.xlsx: measured data must be HDF5"):
         read_measured(other)
+
+
+def test_a_strength_without_signature_starts_inside_its_range():
+    from orchestrator.diagnose import _starts
+    # a thigh-calf contact: its onset does nothing while its scale is zero
+    G = np.array([[1.0, 0.0], [2.0, 0.0], [0.5, 0.0]])
+    r0 = 0.3 * G[:, 0]
+    lo, hi = np.array([0.0, -0.2]), np.array([2.0, 0.3])
+    first, second = _starts(G, r0, lo, hi)
+    assert first[0] == pytest.approx(0.3) and second[0] == pytest.approx(0.15)
+    assert (first[1], second[1]) == (pytest.approx(-0.1), pytest.approx(0.15))
+    # one-sided: a quarter and three quarters into the range
+    _, one_sided = _starts(G, r0, np.array([0.0, 0.0]), np.array([2.0, 0.4]))
+    assert one_sided[1] == pytest.approx(0.3)
