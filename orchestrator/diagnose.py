@@ -15,7 +15,9 @@ The method, in the order it runs (every model evaluation through the log and the
    F = (rᵀP r / k) / max(1, (rᵀr − rᵀP r)/(N − k)), P the projection on G's columns;
    p-values Holm-corrected for the number of candidates tried. Nothing significant and χ²
    consistent: ``explained_by_noise``, nothing fitted.
-3. **Fits.** The ``FITTED`` most significant candidates fitted, their strengths inside their
+3. **Fits.** The ``FITTED`` most significant candidates (at most ``PER_STRUCTURE`` of them on
+   one ligament or structure: measured, a strong thigh-calf contact ranked fifth behind four
+   variants of the PFL that mimic it to first order) fitted, their strengths inside their
    ranges, by a bounded Gauss-Newton (Levenberg-Marquardt) whose finite-difference columns run
    in parallel, from the linear estimate and from half of it (a strength with no signature
    at zero, which only modulates another, from midway into each side of its range); a run
@@ -58,6 +60,8 @@ from .trial_model import EvaluationCache, TrialModel, evaluate, trial_model
 
 STEP = 0.1
 FITTED = 4
+#: of the fitted candidates, at most this many on one structure (``_diverse``)
+PER_STRUCTURE = 2
 EXPLAINED = 0.5
 ITERATIONS = 16
 #: finite-difference step of a fit, × the strength's range: small against the curvature of
@@ -207,6 +211,24 @@ def candidate_sets(models: Sequence[TrialModel], candidate: Candidate,
     return out
 
 
+def _diverse(ranked: Sequence[Score], n: int, per_structure: int = PER_STRUCTURE
+             ) -> list[Score]:
+    """The first ``n`` of ``ranked``, at most ``per_structure`` of them on one structure (a
+    ligament's stiffness, reference strain and attachments are one structure): the linear
+    score test ranks a nonlinear cause below the variants of a structure that mimic it to
+    first order, and the fits, not the ranking, are what tell them apart."""
+    out: list[Score] = []
+    count: dict[str, int] = {}
+    for s in ranked:
+        key = s.candidate.target.split(".")[0]
+        if count.get(key, 0) < per_structure:
+            out.append(s)
+            count[key] = count.get(key, 0) + 1
+        if len(out) == n:
+            break
+    return out
+
+
 def _starts(G: np.ndarray, r0: np.ndarray, lo: np.ndarray, hi: np.ndarray
             ) -> list[np.ndarray]:
     """The two starting points of a fit: the linear estimate from the signatures and half
@@ -280,7 +302,7 @@ class Diagnoser:
         ambiguous: list[str] = []
         separating: dict[str, Any] = {}
         if significant:
-            fits = self.fit([[s] for s in significant[:FITTED]], r0)
+            fits = self.fit([[s] for s in _diverse(significant, FITTED)], r0)
             fits.sort(key=lambda f: f.aic)
         if not fits:
             verdict = "explained_by_noise" if consistent and not significant else "unexplained"

@@ -170,3 +170,17 @@ def test_a_strength_without_signature_starts_inside_its_range():
     # one-sided: a quarter and three quarters into the range
     _, one_sided = _starts(G, r0, np.array([0.0, 0.0]), np.array([2.0, 0.4]))
     assert one_sided[1] == pytest.approx(0.3)
+
+
+def test_the_fitted_candidates_spread_over_structures():
+    from orchestrator.candidates import knee_candidates
+    from orchestrator.diagnose import _diverse
+    from orchestrator.diagnosis_statistics import Score
+    from units import registry
+    catalog = {c.id: c for c in knee_candidates(registry.get("knee").declare())}
+    ranked = [Score(catalog[i], None) for i in (
+        "attachment:PFL.insertion", "attachment:PFL.origin", "reference_strain:PFL",
+        "stiffness:PFL", "thigh_calf_contact", "loss:PFL", "loss:ACL")]
+    chosen = [s.candidate.id for s in _diverse(ranked, 4)]
+    assert chosen == ["attachment:PFL.insertion", "attachment:PFL.origin",
+                      "thigh_calf_contact", "loss:ACL"]
