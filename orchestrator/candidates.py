@@ -278,3 +278,16 @@ def table(candidates: Sequence[Candidate]) -> str:
             lines.append(f"    {s.name} [{s.unit}] in [{lo:g}, {hi:g}], 0 = today; "
                          f"{s.kind}s {moves}; range: {s.source}")
     return "\n".join(lines) + "\n"
+
+
+def select(candidates: Sequence[Candidate], wanted: str | Sequence[str]) -> list[Candidate]:
+    """The study's ``candidates``: all, or ids and families."""
+    if wanted == "all":
+        return list(candidates)
+    ids = {c.id for c in candidates}
+    families = {c.family for c in candidates}
+    unknown = [w for w in wanted if w not in ids and w not in families]
+    if unknown:
+        raise InputError(f"candidates {', '.join(unknown)}: neither an id nor a family of "
+                         f"the catalog (families: {', '.join(sorted(families))})")
+    return [c for c in candidates if c.id in wanted or c.family in wanted]

@@ -50,7 +50,7 @@ from scipy import stats
 from units import registry
 from units.errors import InputError
 
-from .candidates import Candidate, instance_todays, knee_candidates, switch_on
+from .candidates import Candidate, instance_todays, knee_candidates, select, switch_on
 from .diagnosis_statistics import ALPHA, Score, channel_report, collinearity, gain, score_test
 from .pool import make_pool
 from .scenario import load_scenario
@@ -547,19 +547,6 @@ class Diagnoser:
                                   "menu": {n: w["rms_difference_in_noise"]
                                            for n, w in where.items()}}
         return out
-
-
-def select(candidates: Sequence[Candidate], wanted: str | Sequence[str]) -> list[Candidate]:
-    """The study's ``candidates``: all, or ids and families."""
-    if wanted == "all":
-        return list(candidates)
-    ids = {c.id for c in candidates}
-    families = {c.family for c in candidates}
-    unknown = [w for w in wanted if w not in ids and w not in families]
-    if unknown:
-        raise InputError(f"candidates {', '.join(unknown)}: neither an id nor a family of "
-                         f"the catalog (families: {', '.join(sorted(families))})")
-    return [c for c in candidates if c.id in wanted or c.family in wanted]
 
 
 def diagnose(study: Study, output: Path, *, workers: int = 2, scheduler: str | None = None,
