@@ -82,7 +82,7 @@ def speed(args: argparse.Namespace) -> None:
     from orchestrator.study import load_study
     case = H.draw(0, "reference_strain")
     folder = args.output / "speed"
-    H.run(case, folder, workers=0) if not (folder / "data").is_dir() else None
+    H.make_data(case, folder, H.ISSUE_TRIALS)
     shutil.rmtree(folder / "out", ignore_errors=True)
     start = time.perf_counter()
     result = diagnose(load_study(folder / "study.yaml"), folder / "out", workers=args.workers)

@@ -5,12 +5,13 @@ A case: a candidate drawn from one family of the catalog by the seed, its streng
 uniformly in [0.3, 1] of their range's side (the sign, where the range has two, by the
 seed), hidden in data that the *explicit* knee synthesizes (numerical damping 5 /s, its own
 noise seed) for the laxity study of issue 13: fit at 0, 30 and 60 deg, holdout at 15 and
-45 deg, six tests each, 2 s settle and 1.5 s holds; for the families that need the
-quadriceps loaded, the loaded laxity study (200 N, drawers at 30/60/90 deg, holdout 45 deg,
-the patella's pose among the channels); for thigh-calf contact, which acts past ~130 deg, a
-deep-flexion drawer study (30/90/130/140 deg, holdout 135 deg), the laxity of a subject whose
-calf can touch the thigh. The diagnosis sees the study without the explicit
-settings: the shipped quasi-static laxity scenario, all candidates.
+45 deg and at 5 deg, where causes at extension show, six tests each, 2 s settle and 1.5 s
+holds; for the families that need the quadriceps loaded, the loaded laxity study (200 N,
+drawers at 30/60/90 deg, holdout 45 deg, the patella's pose among the channels); for
+thigh-calf contact, which acts past ~130 deg, a deep-flexion drawer study (30/90/130/140
+deg, holdout 135 deg), the laxity of a subject whose calf can touch the thigh. The
+diagnosis sees the study without the explicit settings: the shipped quasi-static laxity
+scenario, all candidates.
 
 What counts as right (``judge``): the hidden id is the cause, or is among the causes of an
 ``ambiguous`` verdict; a case whose effect the quasi-static model itself puts within noise
@@ -40,11 +41,18 @@ RIG = {"rig.settle_time": 2.0, "rig.hold_time": 1.5}
 EXPLICIT = {"knee.solver": "explicit", "knee.numerical_damping": 5}
 CHANNELS = ["knee.tf.anterior", "knee.tf.internal", "knee.tf.varus"]
 PATELLA = ["knee.pf.flexion", "knee.pf.tilt", "knee.pf.lateral"]
-TRIALS = [
+#: the issue's laxity study (its speed figure is measured on it)
+ISSUE_TRIALS = [
     {"name": "fit", "scenario": "laxity", "stop_time": 54.0, "channels": CHANNELS,
      "set": {"rig.angles": "0,30,60", **RIG}},
     {"name": "holdout", "scenario": "laxity", "stop_time": 36.0, "role": "holdout",
      "channels": CHANNELS, "set": {"rig.angles": "15,45", **RIG}}]
+#: the suite's: its holdout also at 5 deg, because a cause that acts only near extension
+#: (the posterior capsule: taut at 0, slack by 10 deg) shows nothing at 15 and 45 deg, so
+#: its gain there is 0 ± noise whether the cause is right or not (measured, seed 1: PCAPm
+#: origin offset Δχ² 43 at 0 deg, 8.7 at 5 deg, 0.0 at 10, 15 and 45 deg)
+TRIALS = [ISSUE_TRIALS[0], {**ISSUE_TRIALS[1], "stop_time": 54.0,
+                            "set": {"rig.angles": "5,15,45", **RIG}}]
 #: the loaded laxity study: 200 N of quadriceps, drawers at 30/60/90 deg (holdout 45 deg)
 QUADRICEPS = {"knee.quadriceps.applied_force": 200.0}
 LOADED_TRIALS = [
@@ -120,23 +128,32 @@ class SynthesisFailed(RuntimeError):
     """The explicit knee could not run the case's hidden effect: no data, no case."""
 
 
-def run(case: Case, folder: Path, workers: int = 0) -> dict[str, Any]:
-    """Synthesize the case's data and diagnose them; the diagnosis with the case added.
-    SynthesisFailed when the explicit knee cannot make the data (a drawn magnitude past
-    what it simulates: that is no verdict on the diagnosis)."""
-    from orchestrator.diagnose import diagnose
+def make_data(case: Case, folder: Path, trials: list[dict] | None = None) -> list[dict]:
+    """Synthesize the case's data (on ``trials``, default the family's study) into
+    ``folder``/data unless they are there; the trials. SynthesisFailed when the explicit
+    knee cannot make them (a drawn magnitude past what it simulates: that is no verdict on
+    the diagnosis)."""
     from orchestrator.study import load_study
     from orchestrator.synthesize import synthesize
     folder.mkdir(parents=True, exist_ok=True)
-    trials = trials_of(case.family)
+    trials = trials or trials_of(case.family)
     if not (folder / "data" / "truth.json").is_file():
         try:
             synthesize(load_study(write_study(folder, "synth.yaml", trials, True)),
                        case.hidden, [], 1000 + case.seed, folder / "data")
         except Exception as exc:
             raise SynthesisFailed(f"{case.hidden}: {type(exc).__name__}: {exc}") from None
-    diagnose(load_study(write_study(folder, "study.yaml", trials, False)), folder / "out",
-             workers=workers)
+    write_study(folder, "study.yaml", trials, False)
+    return trials
+
+
+def run(case: Case, folder: Path, workers: int = 0) -> dict[str, Any]:
+    """Synthesize the case's data (``make_data``) and diagnose them; the diagnosis with the
+    case added."""
+    from orchestrator.diagnose import diagnose
+    from orchestrator.study import load_study
+    make_data(case, folder)
+    diagnose(load_study(folder / "study.yaml"), folder / "out", workers=workers)
     doc = json.loads((folder / "out" / "diagnosis.json").read_text())
     doc["case"] = {"seed": case.seed, "family": case.family, "hidden": case.hidden}
     return doc
