@@ -10,8 +10,9 @@ own process, ``--parallel`` at a time; a case's folder keeps its data, diagnosis
 evaluation log, so a rerun skips what is done. Writes ``suite.json`` and prints a table:
 verdict, cause, whether it is right, the effect's signal (Δχ² of the quasi-static model),
 the holdout gain interval, wall times.
-Speed: one case (seed 0, reference_strain) diagnosed with ``--workers`` Dask workers from an
-empty log (its synthesis not counted). Timings are never asserted anywhere.
+Speed: one case (``SPEED_CASE``: a PCLal reference strain +0.03) diagnosed with
+``--workers`` Dask workers from an empty log (its synthesis not counted). Timings are never
+asserted anywhere.
 """
 from __future__ import annotations
 
@@ -28,6 +29,10 @@ _HERE = Path(__file__).resolve().parent
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
 sys.path.insert(0, str(_HERE.parent / "tests"))
 import hidden_effects as H  # noqa: E402
+
+#: the speed figure's hidden cause: fixed, and strong enough to be found and fitted (a seed's
+#: draw may lie within noise, and a diagnosis that fits nothing is not the cost measured)
+SPEED_CASE = "reference_strain:PCLal:shift=0.03"
 
 
 def one(seed: int, family: str, root: str) -> dict:
@@ -80,7 +85,7 @@ def suite(args: argparse.Namespace) -> None:
 def speed(args: argparse.Namespace) -> None:
     from orchestrator.diagnose import diagnose
     from orchestrator.study import load_study
-    case = H.draw(0, "reference_strain")
+    case = H.Case(0, "reference_strain", SPEED_CASE, SPEED_CASE.rsplit(":", 1)[0])
     folder = args.output / "speed"
     H.make_data(case, folder, H.ISSUE_TRIALS)
     shutil.rmtree(folder / "out", ignore_errors=True)

@@ -291,3 +291,15 @@ def select(candidates: Sequence[Candidate], wanted: str | Sequence[str]) -> list
         raise InputError(f"candidates {', '.join(unknown)}: neither an id nor a family of "
                          f"the catalog (families: {', '.join(sorted(families))})")
     return [c for c in candidates if c.id in wanted or c.family in wanted]
+
+
+def study_catalog(study: Any) -> tuple[list[str], list[Candidate]]:
+    """The knee instances of a study's first trial and the catalog of the first (its model
+    and ligament set): what a study's candidates are drawn from."""
+    from .scenario import load_scenario
+    first = load_scenario(study.trials[0].scenario, study.trials[0].overrides)
+    knees = [n for n, s in first.instances.items() if s.unit == "knee"]
+    if not knees:
+        raise InputError(f"{study.trials[0].scenario}: no instance of unit 'knee'")
+    return knees, knee_candidates(registry.get("knee").declare(
+        **first.instances[knees[0]].unit_structure))

@@ -18,10 +18,11 @@ The method, in the order it runs (every model evaluation through the log and the
 3. **Fits.** The ``FITTED`` most significant candidates (at most ``PER_STRUCTURE`` of them on
    one ligament or structure: measured, a strong thigh-calf contact ranked fifth behind four
    variants of the PFL that mimic it to first order) fitted, their strengths inside their
-   ranges, by a bounded Gauss-Newton (Levenberg-Marquardt) whose finite-difference columns run
-   in parallel, from the linear estimate and from half of it (a strength with no signature
-   at zero, which only modulates another, from midway into each side of its range); a run
-   the knee cannot solve is a rejected step. Ranked by AIC = χ² + 2k.
+   ranges, by a bounded Gauss-Newton (Levenberg-Marquardt, ``fitting``) whose
+   finite-difference columns run in parallel, from the linear estimate and from half of it
+   (a strength with no signature at zero, which only modulates another, from midway into
+   each side of its range); a run the knee cannot solve is a rejected step. Ranked by
+   AIC = χ² + 2k.
    A second cause is added only when, on what the first leaves, its score test passes the
    same corrected level and the joint fit lowers the AIC.
 4. **Ambiguity.** A candidate whose fit explains the data as well as the best (Δχ², over the
@@ -47,11 +48,11 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from scipy import stats
 
-from units import registry
 from units.errors import InputError
 
-from .candidates import Candidate, instance_todays, knee_candidates, select, switch_on
+from .candidates import Candidate, instance_todays, select, study_catalog, switch_on
 from .diagnosis_statistics import ALPHA, Score, channel_report, collinearity, gain, score_test
+from .fitting import Fit, Problem, fit
 from .pool import make_pool
 from .scenario import load_scenario
 from .separating import difference, proposals
@@ -63,45 +64,6 @@ FITTED = 4
 #: of the fitted candidates, at most this many on one structure (``_diverse``)
 PER_STRUCTURE = 2
 EXPLAINED = 0.5
-ITERATIONS = 16
-#: finite-difference step of a fit, × the strength's range: small against the curvature of
-#: the misfit along a correlated pair (a thigh-calf scale and onset), large against the
-#: quasi-static solver's own noise (its tolerance moves a value by micrometres)
-FD_STEP = 0.005
-
-
-@dataclass
-class Fit:
-    candidate: Candidate
-    values: dict[str, float]
-    chi2: float
-    jacobian: np.ndarray | None = None
-    residual: np.ndarray | None = None
-    evaluations: int = 0
-    #: this candidate's first column in ``jacobian`` (a joint fit holds both causes')
-    column: int = 0
-
-    @property
-    def k(self) -> int:
-        return len(self.candidate.strengths)
-
-    @property
-    def aic(self) -> float:
-        return self.chi2 + 2.0 * self.k
-
-
-    def covariance(self, phi: float = 1.0) -> np.ndarray | None:
-        """The strengths' covariance from the Gauss-Newton Jacobian (of the joint fit, if
-        any), scaled by the residual variance factor ``phi`` (≥ 1: a fit left beyond noise
-        widens its intervals, as the score test's F form does); None if singular."""
-        J = self.jacobian
-        if J is None or J.shape[1] < self.column + self.k:
-            return None
-        try:
-            full = phi * np.linalg.inv(J.T @ J)
-        except np.linalg.LinAlgError:
-            return None
-        return full[self.column:self.column + self.k, self.column:self.column + self.k]
 
 
 @dataclass
@@ -174,27 +136,6 @@ class Evaluator:
             self.progress(self.done, max(self.total, self.done))
 
 
-class Problem:
-    """The fit trials' compared values stacked into one residual vector."""
-
-    def __init__(self, models: Sequence[TrialModel]) -> None:
-        self.models = list(models)
-        self.y = np.concatenate([m.compare.y[c.name] for m in self.models for c in m.channels])
-        self.s = np.concatenate([m.compare.s[c.name] for m in self.models for c in m.channels])
-        self.n = self.y.size
-
-    def vector(self, runs: Sequence[dict[str, np.ndarray]]) -> np.ndarray:
-        """The model's compared values (stacked like ``y``) from one run per trial."""
-        parts = []
-        for m, run in zip(self.models, runs):
-            reduced = m.reduce(run)
-            parts += [reduced[c.name] for c in m.channels]
-        return np.concatenate(parts)
-
-    def residual(self, runs: Sequence[dict[str, np.ndarray]]) -> np.ndarray:
-        return (self.y - self.vector(runs)) / self.s
-
-
 _TODAY: dict[tuple[str, str], list[tuple[str, dict[str, Any]]]] = {}
 
 
@@ -227,23 +168,6 @@ def _diverse(ranked: Sequence[Score], n: int, per_structure: int = PER_STRUCTURE
         if len(out) == n:
             break
     return out
-
-
-def _starts(G: np.ndarray, r0: np.ndarray, lo: np.ndarray, hi: np.ndarray
-            ) -> list[np.ndarray]:
-    """The two starting points of a fit: the linear estimate from the signatures and half
-    of it. A strength whose signature is nil (it only modulates another: a thigh-calf
-    contact's onset does nothing while its scale is zero) has no estimate; the two starts
-    put it midway into each side of its range instead."""
-    est = np.clip(np.linalg.lstsq(G, r0, rcond=None)[0], lo, hi)
-    starts = [est, 0.5 * est]
-    norms = np.linalg.norm(G, axis=0)
-    for j in np.flatnonzero(norms <= 1e-9 * max(float(norms.max()), 1e-300)):
-        sides = (0.5 * lo[j], 0.5 * hi[j]) if lo[j] < 0.0 < hi[j] else (
-            lo[j] + 0.25 * (hi[j] - lo[j]), lo[j] + 0.75 * (hi[j] - lo[j]))
-        for x, side in zip(starts, sides):
-            x[j] = side
-    return starts
 
 
 def _steps(candidate: Candidate) -> dict[str, float]:
@@ -302,7 +226,8 @@ class Diagnoser:
         ambiguous: list[str] = []
         separating: dict[str, Any] = {}
         if significant:
-            fits = self.fit([[s] for s in _diverse(significant, FITTED)], r0)
+            fits = fit([[s] for s in _diverse(significant, FITTED)], r0, P,
+                       self._fit_runs)
             fits.sort(key=lambda f: f.aic)
         if not fits:
             verdict = "explained_by_noise" if consistent and not significant else "unexplained"
@@ -333,6 +258,8 @@ class Diagnoser:
                 verdict = "cause_found"
         holdout = None
         after = self._final_runs(self.fit_models, causes) if causes else base
+        if isinstance(after, str):
+            raise InputError(f"the extended model's run failed: {after}")
         fit_report = channel_report(self.fit_models, base, after)
         before_runs = {m.name: r for m, r in zip(self.fit_models, base)}
         after_runs = {m.name: r for m, r in zip(self.fit_models, after)}
@@ -341,10 +268,13 @@ class Diagnoser:
             if isinstance(hb, str):
                 raise InputError(f"the holdout baseline run failed: {hb}")
             ha = self._final_runs(self.holdout_models, causes) if causes else hb
-            holdout = channel_report(self.holdout_models, hb, ha)
             before_runs.update({m.name: r for m, r in zip(self.holdout_models, hb)})
-            after_runs.update({m.name: r for m, r in zip(self.holdout_models, ha)})
-            holdout.update(gain(self.holdout_models, hb, ha))
+            if isinstance(ha, str):
+                holdout = _unrun(channel_report(self.holdout_models, hb, hb), ha)
+            else:
+                holdout = channel_report(self.holdout_models, hb, ha)
+                after_runs.update({m.name: r for m, r in zip(self.holdout_models, ha)})
+                holdout.update(gain(self.holdout_models, hb, ha))
         if ambiguous:
             separating = self.separate(causes[0], [f for f in fits
                                                    if f.candidate.id in ambiguous])
@@ -352,12 +282,12 @@ class Diagnoser:
                          holdout, separating, self.ev.done, self.ev.computed,
                          time.perf_counter() - start, phi, before_runs, after_runs)
 
+    def _fit_runs(self, settings: list) -> list:
+        return self.runs(self.fit_models, settings)
+
     def _final_runs(self, models: Sequence[TrialModel], causes: Sequence[Fit]
-                    ) -> list[dict[str, np.ndarray]]:
-        run = self.runs(models, [[(c.candidate, c.values) for c in causes]])[0]
-        if isinstance(run, str):
-            raise InputError(f"the extended model's run failed: {run}")
-        return run
+                    ) -> list[dict[str, np.ndarray]] | str:
+        return self.runs(models, [[(c.candidate, c.values) for c in causes]])[0]
 
     def scores(self, r0: np.ndarray, base: Sequence[dict[str, np.ndarray]]) -> list[Score]:
         P = self.problem
@@ -394,95 +324,6 @@ class Diagnoser:
     def _score(self, fit: Fit) -> Score:
         return self._by_id[fit.candidate.id]
 
-    def fit(self, groups: Sequence[Sequence[Score]], r0: np.ndarray) -> list[Fit]:
-        """Bounded Levenberg-Marquardt on each group of candidates (one or two), the groups
-        in lockstep so each iteration's finite-difference columns run as one batch."""
-        P = self.problem
-        states = []
-        for group in groups:
-            cands = [s.candidate for s in group]
-            names = [(c, st) for c in cands for st in c.strengths]
-            lo = np.array([st.range[0] for _, st in names])
-            hi = np.array([st.range[1] for _, st in names])
-            G = np.column_stack([s.G for s in group])
-            states += [{"names": names, "lo": lo, "hi": hi, "x": x0, "lam": 1e-3,
-                        "chi2": math.inf, "J": None, "res": None, "evals": 0, "done": False}
-                       for x0 in _starts(G, r0, lo, hi)]
-        for _ in range(ITERATIONS):
-            live = [s for s in states if not s["done"]]
-            if not live:
-                break
-            # the point and its finite-difference columns, for every live state at once
-            settings = []
-            for s in live:
-                pts = [s["x"]] + [s["x"] + np.eye(len(s["x"]))[j] * self._h(s, j)
-                                  for j in range(len(s["x"]))]
-                settings += [self._setting(s["names"], pt) for pt in pts]
-            runs = self.runs(self.fit_models, settings)
-            pos = 0
-            for s in live:
-                k = len(s["x"])
-                chunk = runs[pos:pos + k + 1]
-                pos += k + 1
-                s["evals"] += k + 1
-                failed = any(isinstance(c, str) for c in chunk)
-                res = None if failed else P.residual(chunk[0])
-                chi2 = math.inf if failed else float(res @ res)
-                if s["J"] is not None and chi2 > s["chi2"]:
-                    # worse, or a run the knee could not solve (near the edge of what it
-                    # holds): rejected; a shorter step from the last accepted point
-                    s["lam"] *= 10.0
-                    s["done"] = s["lam"] > 1e6
-                    s["x"] = self._step(s)
-                    continue
-                if failed:                       # the start itself: nothing to go back to
-                    s["done"] = True
-                    continue
-                J = np.column_stack([(P.vector(c) - P.vector(chunk[0])) / self._h(s, j)
-                                     / P.s for j, c in enumerate(chunk[1:])])
-                improvement = s["chi2"] - chi2
-                s.update(chi2=chi2, J=J, res=res, prev=s["x"].copy())
-                s["lam"] = max(1e-6, s["lam"] / 3.0)
-                s["x"] = self._step(s)
-                small = np.all(np.abs(s["x"] - s["prev"]) <= 1e-3 * (s["hi"] - s["lo"]))
-                if small or improvement < 1e-3 * max(1.0, chi2):
-                    s["done"] = True
-        fits = []
-        for gi, group in enumerate(groups):
-            pair = [s for s in states[2 * gi:2 * gi + 2] if s["J"] is not None]
-            if not pair:
-                continue
-            s = min(pair, key=lambda s: s["chi2"])
-            x = s["prev"]
-            values: dict[str, dict[str, float]] = {}
-            for (c, st), v in zip(s["names"], x):
-                values.setdefault(c.id, {})[st.name] = float(v)
-            cand = group[0].candidate if len(group) == 1 else group[1].candidate
-            fits.append(Fit(cand, values[cand.id] if len(group) == 1 else values,
-                            s["chi2"], s["J"], s["res"], sum(p["evals"] for p in pair)))
-        return fits
-
-    @staticmethod
-    def _step(s: dict) -> np.ndarray:
-        """The next point: a Levenberg-Marquardt step from the last accepted one, within
-        the strengths' ranges."""
-        J, A = s["J"], s["J"].T @ s["J"]
-        step = np.linalg.solve(A + s["lam"] * np.diag(np.diag(A) + 1e-12), J.T @ s["res"])
-        return np.clip(s["prev"] + step, s["lo"], s["hi"])
-
-    def _h(self, s: dict, j: int) -> float:
-        width = s["hi"][j] - s["lo"][j]
-        h = FD_STEP * width
-        return -h if s["x"][j] + h > s["hi"][j] else h
-
-    @staticmethod
-    def _setting(names: Sequence[tuple[Candidate, Any]], x: np.ndarray
-                 ) -> list[tuple[Candidate, dict]]:
-        out: dict[str, tuple[Candidate, dict]] = {}
-        for (c, st), v in zip(names, x):
-            out.setdefault(c.id, (c, {}))[1][st.name] = float(v)
-        return list(out.values())
-
     def second_cause(self, best: Fit, scores: Sequence[Score], r0: np.ndarray) -> Fit | None:
         """A second candidate, tested on what ``best`` leaves (its signature projected off
         the best's), fitted jointly with it; kept only if it passes the corrected level and
@@ -506,7 +347,7 @@ class Diagnoser:
         p, s = min(tests, key=lambda t: t[0])
         if min(1.0, m * p) >= ALPHA:
             return None
-        pair = self.fit([[self._by_id[best.candidate.id], s]], r0)
+        pair = fit([[self._by_id[best.candidate.id], s]], r0, P, self._fit_runs)
         if not pair:
             return None
         joint = pair[0]
@@ -549,20 +390,25 @@ class Diagnoser:
         return out
 
 
+def _unrun(report: dict[str, Any], error: str) -> dict[str, Any]:
+    """The holdout report when the extended model cannot run a holdout trial (the
+    quasi-static knee can stall where a fitted strength is strong; measured: a lateral
+    meniscus at 0.76 at 15 deg): the "before" kept, no "after", no gain, and why."""
+    for c in report["channels"].values():
+        c["rms_after"] = c["rms_normalized_after"] = None
+    return {**report, "rms_normalized_after": None, "_after": None, "gain": None,
+            "gain_ci95": None, "informative": None, "error": error}
+
+
 def diagnose(study: Study, output: Path, *, workers: int = 2, scheduler: str | None = None,
              budget: int | None = None, solver: str = "quasi_static",
              progress: Callable[[int, int], None] | None = None) -> Diagnosis:
     """Diagnose ``study`` (see the module docstring); write diagnosis.json, diagnosis.md,
     figures and extended/ into ``output``; the evaluation log ``output/evaluations.h5``
     makes an interrupted diagnosis resume."""
-    first = load_scenario(study.trials[0].scenario, study.trials[0].overrides)
-    knees = [n for n, s in first.instances.items() if s.unit == "knee"]
-    if not knees:
-        raise InputError(f"{study.trials[0].scenario}: no instance of unit 'knee'")
+    knees, catalog = study_catalog(study)
     extra = [f"{k}.solver=quasi_static" for k in knees] if solver == "quasi_static" else []
     models = [trial_model(t, extra) for t in study.trials]
-    catalog = knee_candidates(registry.get("knee").declare(
-        **first.instances[knees[0]].unit_structure))
     candidates = select(catalog, study.candidates)
     if budget is not None:
         needed = 1 + sum(len(c.strengths) for c in candidates)

@@ -15,7 +15,8 @@ from .labels import display_unit
 from .trial_model import TrialModel
 
 if TYPE_CHECKING:
-    from .diagnose import Diagnosis, Fit
+    from .diagnose import Diagnosis
+    from .fitting import Fit
     from .study import Study
 
 
@@ -141,7 +142,12 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
                   "guess is made between them."]
         for ident, entry in d.separating.items():
             lines.append(f"- {ident}: {_separation(entry)}")
-    if d.holdout is not None:
+    if d.holdout is not None and d.holdout.get("error"):
+        lines += ["", "## Held-out trials", "",
+                  f"Normalized RMS before {d.holdout['rms_normalized_before']:.2f}. The "
+                  f"extended model could not run them, so no gain is measured: "
+                  f"{d.holdout['error']}"]
+    elif d.holdout is not None:
         h = d.holdout
         lines += ["", "## Held-out trials", "",
                   f"Normalized RMS {h['rms_normalized_before']:.2f} → "

@@ -26,11 +26,10 @@ from typing import Any, Mapping, Sequence
 import h5py
 import numpy as np
 
-from units import registry
 from units.errors import InputError
 from units.quantities import conversion, lookup
 
-from .candidates import Candidate, instance_todays, knee_candidates, switch_on
+from .candidates import Candidate, instance_todays, study_catalog, switch_on
 from .run import build_execution
 from .scenario import Scenario, load_scenario
 from .study import Study
@@ -137,11 +136,7 @@ def _switched_on(scenario: Scenario, candidate: Candidate, values: Mapping[str, 
 
 def study_candidates(study: Study) -> list[Candidate]:
     """The catalog of the first trial's knee (its model and ligament set)."""
-    scenario = load_scenario(study.trials[0].scenario, study.trials[0].overrides)
-    for spec in scenario.instances.values():
-        if spec.unit == "knee":
-            return knee_candidates(registry.get("knee").declare(**spec.unit_structure))
-    raise InputError(f"{study.trials[0].scenario}: no instance of unit 'knee'")
+    return study_catalog(study)[1]
 
 
 def synthesize(study: Study, hidden: str, noise: Sequence[str], seed: int, out: Path

@@ -10,6 +10,7 @@ the families is ``tests/test_diagnose_hidden.py`` (slow).
 from __future__ import annotations
 
 import json
+import shutil
 from pathlib import Path
 
 import h5py
@@ -48,7 +49,7 @@ def _case(folder: Path, hidden: str, seed: int, trials: list[dict]) -> dict:
     return doc
 
 
-def test_a_torn_acl_is_named_sized_and_gains_on_the_holdout(tmp_path):
+def test_a_torn_acl_is_named_sized_and_gains_on_the_holdout(tmp_path, monkeypatch):
     doc = _case(tmp_path, "loss:ACL:fraction=0.6", 21, [FIT, HOLDOUT])
     assert doc["verdict"] == "cause_found"
     cause = doc["causes"][0]
@@ -74,6 +75,20 @@ def test_a_torn_acl_is_named_sized_and_gains_on_the_holdout(tmp_path):
     # every evaluation is in the log: a second diagnosis runs nothing
     again = diagnose(load_study(tmp_path / "study.yaml"), tmp_path / "out", workers=0)
     assert again.computed == 0 and again.verdict == doc["verdict"]
+    # a holdout the extended model cannot run: the rest is kept, the holdout says why
+    from orchestrator import diagnose as D
+    (tmp_path / "out2").mkdir()
+    shutil.copy(tmp_path / "out" / "evaluations.h5", tmp_path / "out2")
+    real = D.Diagnoser._final_runs
+    monkeypatch.setattr(D.Diagnoser, "_final_runs", lambda self, models, causes: (
+        "RunFailed: run stopped at t = 3 s" if models is self.holdout_models
+        else real(self, models, causes)))
+    diagnose(load_study(tmp_path / "study.yaml"), tmp_path / "out2", workers=0)
+    unrun = json.loads((tmp_path / "out2" / "diagnosis.json").read_text())
+    assert unrun["verdict"] == doc["verdict"] and unrun["causes"] == doc["causes"]
+    assert unrun["holdout"]["gain"] is None and "t = 3 s" in unrun["holdout"]["error"]
+    assert unrun["holdout"]["rms_normalized_before"] == doc["holdout"]["rms_normalized_before"]
+    assert "could not run them" in (tmp_path / "out2" / "diagnosis.md").read_text()
 
 
 def test_a_weaker_lcl_is_ambiguous_with_its_partial_loss(tmp_path):
@@ -159,7 +174,7 @@ def test_hdf5_channel_without_unit_and_other_formats_are_refused(tmp_path):
 
 
 def test_a_strength_without_signature_starts_inside_its_range():
-    from orchestrator.diagnose import _starts
+    from orchestrator.fitting import _starts
     # a thigh-calf contact: its onset does nothing while its scale is zero
     G = np.array([[1.0, 0.0], [2.0, 0.0], [0.5, 0.0]])
     r0 = 0.3 * G[:, 0]

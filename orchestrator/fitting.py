@@ -1,0 +1,186 @@
+"""Fitting candidates to a study's fit trials: the stacked residual (``Problem``), a fitted
+cause (``Fit``) and the bounded Levenberg-Marquardt that finds it (``fit``), its finite
+differences run as batches through the diagnosis's evaluator.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .candidates import Candidate
+from .diagnosis_statistics import Score
+from .trial_model import TrialModel
+
+#: Levenberg-Marquardt iterations of a fit, at most
+ITERATIONS = 16
+#: finite-difference step of a fit, × the strength's range: small against the curvature of
+#: the misfit along a correlated pair (a thigh-calf scale and onset), large against the
+#: quasi-static solver's own noise (its tolerance moves a value by micrometres)
+FD_STEP = 0.005
+
+
+@dataclass
+class Fit:
+    candidate: Candidate
+    values: dict[str, float]
+    chi2: float
+    jacobian: np.ndarray | None = None
+    residual: np.ndarray | None = None
+    evaluations: int = 0
+    #: this candidate's first column in ``jacobian`` (a joint fit holds both causes')
+    column: int = 0
+
+    @property
+    def k(self) -> int:
+        return len(self.candidate.strengths)
+
+    @property
+    def aic(self) -> float:
+        return self.chi2 + 2.0 * self.k
+
+
+    def covariance(self, phi: float = 1.0) -> np.ndarray | None:
+        """The strengths' covariance from the Gauss-Newton Jacobian (of the joint fit, if
+        any), scaled by the residual variance factor ``phi`` (≥ 1: a fit left beyond noise
+        widens its intervals, as the score test's F form does); None if singular."""
+        J = self.jacobian
+        if J is None or J.shape[1] < self.column + self.k:
+            return None
+        try:
+            full = phi * np.linalg.inv(J.T @ J)
+        except np.linalg.LinAlgError:
+            return None
+        return full[self.column:self.column + self.k, self.column:self.column + self.k]
+
+
+class Problem:
+    """The fit trials' compared values stacked into one residual vector."""
+
+    def __init__(self, models: Sequence[TrialModel]) -> None:
+        self.models = list(models)
+        self.y = np.concatenate([m.compare.y[c.name] for m in self.models for c in m.channels])
+        self.s = np.concatenate([m.compare.s[c.name] for m in self.models for c in m.channels])
+        self.n = self.y.size
+
+    def vector(self, runs: Sequence[dict[str, np.ndarray]]) -> np.ndarray:
+        """The model's compared values (stacked like ``y``) from one run per trial."""
+        parts = []
+        for m, run in zip(self.models, runs):
+            reduced = m.reduce(run)
+            parts += [reduced[c.name] for c in m.channels]
+        return np.concatenate(parts)
+
+    def residual(self, runs: Sequence[dict[str, np.ndarray]]) -> np.ndarray:
+        return (self.y - self.vector(runs)) / self.s
+
+
+def _starts(G: np.ndarray, r0: np.ndarray, lo: np.ndarray, hi: np.ndarray
+            ) -> list[np.ndarray]:
+    """The two starting points of a fit: the linear estimate from the signatures and half
+    of it. A strength whose signature is nil (it only modulates another: a thigh-calf
+    contact's onset does nothing while its scale is zero) has no estimate; the two starts
+    put it midway into each side of its range instead."""
+    est = np.clip(np.linalg.lstsq(G, r0, rcond=None)[0], lo, hi)
+    starts = [est, 0.5 * est]
+    norms = np.linalg.norm(G, axis=0)
+    for j in np.flatnonzero(norms <= 1e-9 * max(float(norms.max()), 1e-300)):
+        sides = (0.5 * lo[j], 0.5 * hi[j]) if lo[j] < 0.0 < hi[j] else (
+            lo[j] + 0.25 * (hi[j] - lo[j]), lo[j] + 0.75 * (hi[j] - lo[j]))
+        for x, side in zip(starts, sides):
+            x[j] = side
+    return starts
+
+
+def fit(groups: Sequence[Sequence[Score]], r0: np.ndarray, problem: Problem,
+        run: Callable[[list], list]) -> list[Fit]:
+    """Bounded Levenberg-Marquardt on each group of candidates (one or two; their score
+    tests give the signatures ``G``), the groups in lockstep so each iteration's
+    finite-difference columns run as one batch: ``run(settings)`` evaluates a list of
+    settings (each a list of (candidate, values)) on the fit trials, one run list per
+    setting or the error text."""
+    P = problem
+    states = []
+    for group in groups:
+        cands = [s.candidate for s in group]
+        names = [(c, st) for c in cands for st in c.strengths]
+        lo = np.array([st.range[0] for _, st in names])
+        hi = np.array([st.range[1] for _, st in names])
+        G = np.column_stack([s.G for s in group])
+        states += [{"names": names, "lo": lo, "hi": hi, "x": x0, "lam": 1e-3,
+                    "chi2": math.inf, "J": None, "res": None, "evals": 0, "done": False}
+                   for x0 in _starts(G, r0, lo, hi)]
+    for _ in range(ITERATIONS):
+        live = [s for s in states if not s["done"]]
+        if not live:
+            break
+        # the point and its finite-difference columns, for every live state at once
+        settings = []
+        for s in live:
+            pts = [s["x"]] + [s["x"] + np.eye(len(s["x"]))[j] * _h(s, j)
+                              for j in range(len(s["x"]))]
+            settings += [_setting(s["names"], pt) for pt in pts]
+        runs = run(settings)
+        pos = 0
+        for s in live:
+            k = len(s["x"])
+            chunk = runs[pos:pos + k + 1]
+            pos += k + 1
+            s["evals"] += k + 1
+            failed = any(isinstance(c, str) for c in chunk)
+            res = None if failed else P.residual(chunk[0])
+            chi2 = math.inf if failed else float(res @ res)
+            if s["J"] is not None and chi2 > s["chi2"]:
+                # worse, or a run the knee could not solve (near the edge of what it
+                # holds): rejected; a shorter step from the last accepted point
+                s["lam"] *= 10.0
+                s["done"] = s["lam"] > 1e6
+                s["x"] = _step(s)
+                continue
+            if failed:                       # the start itself: nothing to go back to
+                s["done"] = True
+                continue
+            J = np.column_stack([(P.vector(c) - P.vector(chunk[0])) / _h(s, j)
+                                 / P.s for j, c in enumerate(chunk[1:])])
+            improvement = s["chi2"] - chi2
+            s.update(chi2=chi2, J=J, res=res, prev=s["x"].copy())
+            s["lam"] = max(1e-6, s["lam"] / 3.0)
+            s["x"] = _step(s)
+            small = np.all(np.abs(s["x"] - s["prev"]) <= 1e-3 * (s["hi"] - s["lo"]))
+            if small or improvement < 1e-3 * max(1.0, chi2):
+                s["done"] = True
+    fits = []
+    for gi, group in enumerate(groups):
+        pair = [s for s in states[2 * gi:2 * gi + 2] if s["J"] is not None]
+        if not pair:
+            continue
+        s = min(pair, key=lambda s: s["chi2"])
+        x = s["prev"]
+        values: dict[str, dict[str, float]] = {}
+        for (c, st), v in zip(s["names"], x):
+            values.setdefault(c.id, {})[st.name] = float(v)
+        cand = group[0].candidate if len(group) == 1 else group[1].candidate
+        fits.append(Fit(cand, values[cand.id] if len(group) == 1 else values,
+                        s["chi2"], s["J"], s["res"], sum(p["evals"] for p in pair)))
+    return fits
+
+def _step(s: dict) -> np.ndarray:
+    """The next point: a Levenberg-Marquardt step from the last accepted one, within
+    the strengths' ranges."""
+    J, A = s["J"], s["J"].T @ s["J"]
+    step = np.linalg.solve(A + s["lam"] * np.diag(np.diag(A) + 1e-12), J.T @ s["res"])
+    return np.clip(s["prev"] + step, s["lo"], s["hi"])
+
+def _h(s: dict, j: int) -> float:
+    width = s["hi"][j] - s["lo"][j]
+    h = FD_STEP * width
+    return -h if s["x"][j] + h > s["hi"][j] else h
+
+def _setting(names: Sequence[tuple[Candidate, Any]], x: np.ndarray
+             ) -> list[tuple[Candidate, dict]]:
+    out: dict[str, tuple[Candidate, dict]] = {}
+    for (c, st), v in zip(names, x):
+        out.setdefault(c.id, (c, {}))[1][st.name] = float(v)
+    return list(out.values())
