@@ -283,7 +283,7 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     try:
         result = diagnose(study, args.output, workers=2 if args.workers is None
                           else args.workers, scheduler=args.scheduler, budget=args.budget,
-                          progress=update)
+                          time_limit=args.evaluation_limit, progress=update)
     except KeyboardInterrupt:
         close()
         print("\nkneecosim: interrupted; the finished evaluations are in "
@@ -480,6 +480,9 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask cluster")
     q.add_argument("--budget", type=int, help="most model evaluations per fit trial the "
                    "signatures may take (refused before running if exceeded)")
+    q.add_argument("--evaluation-limit", type=float, metavar="SECONDS", help="wall-clock "
+                   "seconds one model evaluation may take before it counts as a failed run "
+                   "(default: 20 x its trial's baseline run, at least 60 s)")
     q.add_argument("--quiet", action="store_true", help="no progress bar")
     with_set(q)
     q.set_defaults(func=cmd_diagnose)

@@ -3,10 +3,13 @@ its gain on held-out trials.
 
 The method, in the order it runs (every model evaluation through the log and the pool):
 
-1. **Baseline.** Each fit trial run as the study gives it (knee solved quasi-statically),
+1. **Baseline.** Each trial run as the study gives it (knee solved quasi-statically),
    compared with the data (``trial_model``): the residual r = (measured − model)/s, s the
    noise of each compared value with the model's resolution in quadrature. Consistent with
-   noise when χ² = Σr² is not beyond the χ²(N) upper ``ALPHA`` quantile.
+   noise when χ² = Σr² over the fit trials is not beyond the χ²(N) upper ``ALPHA``
+   quantile. Every later evaluation of a trial may take ``LIMIT_FACTOR`` × its baseline's
+   wall time (at least ``LIMIT_FLOOR`` s) or the limit given; one that takes longer is a
+   failed run (``wall_limit``).
 2. **Signatures and score tests.** Each candidate of the catalog (``candidates``), every
    strength moved by a step (``STEP`` of its range, towards the side it has): the change of
    every compared value per unit strength, normalized like r (G, N × k). The score
@@ -58,12 +61,18 @@ from .scenario import load_scenario
 from .separating import difference, proposals
 from .study import Study
 from .trial_model import EvaluationCache, TrialModel, evaluate, trial_model
+from .wall_limit import WallTimeExceeded
 
 STEP = 0.1
 FITTED = 4
 #: of the fitted candidates, at most this many on one structure (``_diverse``)
 PER_STRUCTURE = 2
 EXPLAINED = 0.5
+#: an evaluation may take this many times its trial's baseline, and at least LIMIT_FLOOR s:
+#: measured evaluations of one trial vary by 2x over the candidates (6-10 s at laxity), the
+#: one that would not finish took 24 min
+LIMIT_FACTOR = 20.0
+LIMIT_FLOOR = 60.0
 
 
 @dataclass
@@ -86,6 +95,11 @@ class Diagnosis:
     #: per trial name, the model's samples before and after (for the figures)
     before: dict[str, Any] = field(default_factory=dict)
     after: dict[str, Any] = field(default_factory=dict)
+    #: evaluations that failed, and those of them stopped at their wall-clock limit
+    failed: int = 0
+    timed_out: int = 0
+    #: per trial, the wall-clock seconds an evaluation after its baseline could take
+    time_limits: dict[str, float | None] = field(default_factory=dict)
 
 
 class Evaluator:
@@ -96,6 +110,8 @@ class Evaluator:
         self.log, self.pool, self.progress = log, pool, progress
         self.done = self.computed = 0
         self.total = 0
+        self.walls: dict[str, float] = {}       # per log key, the evaluation's wall s
+        self.failed = self.timed_out = 0
 
     def expect(self, n: int) -> None:
         self.total += n
@@ -110,6 +126,8 @@ class Evaluator:
             hit = self.log.get(key)
             if hit is not None:
                 out[i] = hit[0] if hit[0] is not None else hit[1]
+                self.walls[key] = hit[2]
+                self._count(hit[1])
                 self._tick()
             else:
                 todo.append(i)
@@ -120,8 +138,10 @@ class Evaluator:
             values, error, wall = outcome
             model, sets = jobs[i]
             self.log.put(keys[j], model.name, sets, values, error, wall)
+            self.walls[keys[j]] = wall
             out[i] = values if values is not None else error
             self.computed += 1
+            self._count(error)
             self._tick()
 
         def lost(exc: BaseException) -> tuple:
@@ -129,6 +149,11 @@ class Evaluator:
 
         self.pool.run([(jobs[i][0], list(jobs[i][1])) for i in todo], done, lost)
         return out
+
+    def _count(self, error: str) -> None:
+        if error:
+            self.failed += 1
+            self.timed_out += WallTimeExceeded.__name__ in error
 
     def _tick(self) -> None:
         self.done += 1
@@ -180,11 +205,13 @@ def _steps(candidate: Candidate) -> dict[str, float]:
 
 class Diagnoser:
     def __init__(self, study: Study, candidates: Sequence[Candidate], fit: Sequence[TrialModel],
-                 holdout: Sequence[TrialModel], evaluator: Evaluator) -> None:
+                 holdout: Sequence[TrialModel], evaluator: Evaluator,
+                 time_limit: float | None = None) -> None:
         self.study, self.candidates = study, list(candidates)
         self.fit_models, self.holdout_models = list(fit), list(holdout)
         self.ev = evaluator
         self.problem = Problem(self.fit_models)
+        self.time_limit = time_limit
 
     # -- evaluations ------------------------------------------------------------------------
     def runs(self, models: Sequence[TrialModel], settings: Sequence[tuple[Candidate, dict]]
@@ -212,9 +239,7 @@ class Diagnoser:
     def run(self) -> Diagnosis:
         start = time.perf_counter()
         P = self.problem
-        base = self.runs(self.fit_models, [[]])[0]
-        if isinstance(base, str):
-            raise InputError(f"the baseline run failed: {base}")
+        base, hb = self.baselines()
         r0 = P.residual(base)
         chi0 = float(r0 @ r0)
         consistent = chi0 <= stats.chi2.ppf(1.0 - ALPHA, P.n)
@@ -264,9 +289,6 @@ class Diagnoser:
         before_runs = {m.name: r for m, r in zip(self.fit_models, base)}
         after_runs = {m.name: r for m, r in zip(self.fit_models, after)}
         if self.holdout_models:
-            hb = self.runs(self.holdout_models, [[]])[0]
-            if isinstance(hb, str):
-                raise InputError(f"the holdout baseline run failed: {hb}")
             ha = self._final_runs(self.holdout_models, causes) if causes else hb
             before_runs.update({m.name: r for m, r in zip(self.holdout_models, hb)})
             if isinstance(ha, str):
@@ -280,7 +302,31 @@ class Diagnoser:
                                                    if f.candidate.id in ambiguous])
         return Diagnosis(verdict, causes, ambiguous, scores, fits, chi0, P.n, fit_report,
                          holdout, separating, self.ev.done, self.ev.computed,
-                         time.perf_counter() - start, phi, before_runs, after_runs)
+                         time.perf_counter() - start, phi, before_runs, after_runs,
+                         self.ev.failed, self.ev.timed_out,
+                         {m.name: m.time_limit for m in [*self.fit_models,
+                                                         *self.holdout_models]})
+
+    def baselines(self) -> tuple[list[dict[str, np.ndarray]], list[dict[str, np.ndarray]]]:
+        """The fit and the holdout trials as the study gives them, in one batch; each
+        trial's wall-clock limit for the evaluations after it set from its run."""
+        models = [*self.fit_models, *self.holdout_models]
+        self.ev.expect(len(models))
+        runs = self.ev.batch([(m, []) for m in models])
+        for m, run in zip(models, runs):
+            if isinstance(run, str):
+                role = "holdout " if m.trial.role == "holdout" else ""
+                raise InputError(f"trial {m.name}: the {role}baseline run failed: {run}")
+            wall = self.ev.walls.get(m.key([]), math.nan)
+            if self.time_limit is not None:
+                m.time_limit = self.time_limit
+                m.time_limit_why = "the evaluation limit given"
+            elif math.isfinite(wall):
+                m.time_limit = max(LIMIT_FLOOR, LIMIT_FACTOR * wall)
+                m.time_limit_why = (f"{LIMIT_FACTOR:g} x the {wall:.1f} s of trial {m.name}'s "
+                                    f"baseline, at least {LIMIT_FLOOR:g} s")
+        n = len(self.fit_models)
+        return runs[:n], runs[n:]
 
     def _fit_runs(self, settings: list) -> list:
         return self.runs(self.fit_models, settings)
@@ -402,10 +448,16 @@ def _unrun(report: dict[str, Any], error: str) -> dict[str, Any]:
 
 def diagnose(study: Study, output: Path, *, workers: int = 2, scheduler: str | None = None,
              budget: int | None = None, solver: str = "quasi_static",
+             time_limit: float | None = None,
              progress: Callable[[int, int], None] | None = None) -> Diagnosis:
     """Diagnose ``study`` (see the module docstring); write diagnosis.json, diagnosis.md,
     figures and extended/ into ``output``; the evaluation log ``output/evaluations.h5``
-    makes an interrupted diagnosis resume."""
+    makes an interrupted diagnosis resume. ``time_limit``: wall-clock seconds any
+    evaluation after the baselines may take (default: ``LIMIT_FACTOR`` x its trial's
+    baseline, at least ``LIMIT_FLOOR``)."""
+    if time_limit is not None and not time_limit > 0.0:
+        raise InputError(f"the evaluation limit must be a positive number of seconds, not "
+                         f"{time_limit!r}")
     knees, catalog = study_catalog(study)
     extra = [f"{k}.solver=quasi_static" for k in knees] if solver == "quasi_static" else []
     models = [trial_model(t, extra) for t in study.trials]
@@ -424,8 +476,8 @@ def diagnose(study: Study, output: Path, *, workers: int = 2, scheduler: str | N
     pool = None
     try:
         pool = make_pool(evaluate, workers, scheduler)
-        result = Diagnoser(study, candidates, fit, holdout, Evaluator(log, pool, progress)
-                           ).run()
+        result = Diagnoser(study, candidates, fit, holdout, Evaluator(log, pool, progress),
+                           time_limit).run()
     finally:
         if pool is not None:
             pool.close()

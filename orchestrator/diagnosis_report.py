@@ -91,6 +91,9 @@ def as_json(d: "Diagnosis", solver_overrides: Sequence[str]) -> dict[str, Any]:
         "holdout": _clean(d.holdout),
         "evaluations": d.evaluations,
         "evaluations_computed": d.computed,
+        "evaluations_failed": d.failed,
+        "evaluations_timed_out": d.timed_out,
+        "evaluation_limit_s": d.time_limits,
         "wall_time_s": d.wall_time_s,
         "solver_overrides": list(solver_overrides),
     }
@@ -158,7 +161,10 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
                       "not show the misfit, so their gain cannot confirm the cause; hold out "
                       "a trial that loads what the cause changes."]
     lines += ["", f"{d.evaluations} model evaluations ({d.computed} run, the rest from the "
-              f"log), {d.wall_time_s:.0f} s.", ""]
+              f"log), {d.wall_time_s:.0f} s."
+              + (f" {d.failed} of them failed (a rejected step or candidate)"
+                 + (f", {d.timed_out} stopped at their wall-clock limit" if d.timed_out
+                    else "") + "." if d.failed else ""), ""]
     lines += [f"![{f}]({f})" for f in figures]
     return "\n".join(lines) + "\n"
 

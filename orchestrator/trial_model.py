@@ -39,6 +39,7 @@ from units.quantities import conversion, lookup
 from .measured import Measured, read_measured
 from .scenario import Scenario, load_scenario
 from .study import Trial
+from .wall_limit import WallClockLimit
 
 REST_WINDOW = 0.2          # s
 REST_SIGMAS = 3.0
@@ -84,6 +85,9 @@ class TrialModel:
     overrides: list[str] = field(default_factory=list)    # the diagnosis's (solver, ...)
     stop_time: float = 0.0
     record: list[tuple[str, str]] = field(default_factory=list)
+    #: wall-clock seconds an evaluation may take (None: no limit) and why that many
+    time_limit: float | None = None
+    time_limit_why: str = ""
 
     @property
     def name(self) -> str:
@@ -113,9 +117,11 @@ class TrialModel:
             if spec.unit is not None:
                 spec.backend = "inprocess"
         from .run import build_execution
+        limit = ([] if self.time_limit is None
+                 else [WallClockLimit(self.time_limit, self.time_limit_why)])
         with tempfile.TemporaryDirectory(prefix="kneecosim-diagnose-") as tmp:
             path = Path(tmp) / "run.h5"
-            execution, _ = build_execution(scenario, path)
+            execution, _ = build_execution(scenario, path, limit)
             execution.run()
             return self.read(path)
 
@@ -329,14 +335,16 @@ class EvaluationCache:
         self.file.attrs["kneecosim_diagnosis_log"] = 1
         self.hits = 0
 
-    def get(self, key: str) -> tuple[dict[str, np.ndarray] | None, str] | None:
+    def get(self, key: str) -> tuple[dict[str, np.ndarray] | None, str, float] | None:
+        """(values or None, error, wall s) of a logged evaluation; None if not logged."""
         if key not in self.file:
             return None
         g = self.file[key]
         self.hits += 1
+        wall = float(g.attrs["wall"])
         if g.attrs["status"] != "ok":
-            return None, str(g.attrs["error"])
-        return {name: g[name][()] for name in g}, ""
+            return None, str(g.attrs["error"]), wall
+        return {name: g[name][()] for name in g}, "", wall
 
     def put(self, key: str, trial: str, overrides: Sequence[str],
             values: dict[str, np.ndarray] | None, error: str, wall: float) -> None:

@@ -24,7 +24,7 @@ from orchestrator.measured import read_measured
 from orchestrator.run import run_scenario
 from orchestrator.study import load_study
 from orchestrator.synthesize import synthesize
-from orchestrator.trial_model import trial_model
+from orchestrator.trial_model import EvaluationCache, trial_model
 from units.errors import InputError
 
 RIG, CHANNELS = H.RIG, H.CHANNELS
@@ -89,6 +89,21 @@ def test_a_torn_acl_is_named_sized_and_gains_on_the_holdout(tmp_path, monkeypatc
     assert unrun["holdout"]["gain"] is None and "t = 3 s" in unrun["holdout"]["error"]
     assert unrun["holdout"]["rms_normalized_before"] == doc["holdout"]["rms_normalized_before"]
     assert "could not run them" in (tmp_path / "out2" / "diagnosis.md").read_text()
+    # an evaluation past its wall-clock limit is a failed run, logged with why; one that
+    # would not finish cannot hold the diagnosis
+    monkeypatch.undo()
+    hurried = diagnose(load_study(tmp_path / "study.yaml"), tmp_path / "out3", workers=0,
+                       time_limit=1e-3)
+    assert hurried.computed == hurried.failed + 2 == hurried.timed_out + 2   # + baselines
+    assert hurried.verdict == "unexplained" and not hurried.causes
+    log = EvaluationCache(tmp_path / "out3" / "evaluations.h5")
+    errors = [str(g.attrs["error"]) for g in log.file.values() if g.attrs["error"]]
+    log.close()
+    assert len(errors) == hurried.failed
+    assert all("past the limit of 0.001 s (the evaluation limit given)" in e for e in errors)
+    assert f"{hurried.timed_out} stopped at their wall-clock limit" in (
+        tmp_path / "out3" / "diagnosis.md").read_text()
+    assert doc["evaluations_timed_out"] == 0       # the default limit stopped nothing
 
 
 def test_a_weaker_lcl_is_ambiguous_with_its_partial_loss(tmp_path):

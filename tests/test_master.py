@@ -164,3 +164,21 @@ def test_time_has_no_drift():
     ex = Execution({"m": InProcessSimulator(OscillatorMass, "m")}, [],
                    algorithm=make_algorithm({}), step_size=0.1, stop_time=1e5)
     assert ex.time(ex.n_steps) == 1e5  # integer ticks; summing 0.1 a million times drifts
+
+
+def test_a_wall_clock_limit_stops_the_run_after_the_step_that_passes_it(monkeypatch):
+    from orchestrator import wall_limit
+    from orchestrator.execution import RunFailed
+    clock = iter(range(1000))       # one "second" per reading: start 0, after step n: n + 1
+    monkeypatch.setattr(wall_limit.time, "perf_counter", lambda: float(next(clock)))
+    rec = Samples()
+    ex = Execution({m: InProcessSimulator(OscillatorMass, m) for m in ("m1", "m2")}, [],
+                   algorithm=make_algorithm({}), step_size=0.1, stop_time=1.0,
+                   observers=[wall_limit.WallClockLimit(3.5, "a test's"), rec])
+    with pytest.raises(RunFailed, match=r"t = 0\.3 s .*WallTimeExceeded: 4 s of wall "
+                       r"time, past the limit of 3\.5 s \(a test's\)") as info:
+        ex.run()
+    assert info.value.time == pytest.approx(0.3)
+    assert [row[0] for row in rec.rows] == pytest.approx([0.0, 0.1, 0.2])  # limit first
+    with pytest.raises(ValueError, match="positive"):
+        wall_limit.WallClockLimit(0.0)
