@@ -6,11 +6,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_contact import I3, O3, ball_cap, icosphere, pair, submesh
+from test_contact import I3, O3, ball_cap, icosphere, pair, plane, rotation, submesh
 
 from units.knee.contact import ContactModel
 from units.knee.distance_field import DistanceField
 from units.knee.dynamics import N_Q
+
+
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
 
 
 def reference(cm: ContactModel, R_c, p_c, R_t, p_t, v_c=None, w_c=None, v_t=None, w_t=None):
@@ -23,13 +28,14 @@ def reference(cm: ContactModel, R_c, p_c, R_t, p_t, v_c=None, w_c=None, v_t=None
     grad = cm.field.gradient(x_t[sel])
     norm = np.sqrt(np.einsum("ij,ij->i", grad, grad))
     n_cast_t = cm.normals[sel] @ R_rel.T
-    weak = norm < 1e-3
-    n_t = np.where(weak[:, None], -n_cast_t, grad / np.where(weak, 1.0, norm)[:, None])
+    share = _smoothstep((norm - 0.25) / 0.5)
+    n_t = grad / np.maximum(norm, 1e-300)[:, None]
     if cm.cull:
-        facing = np.einsum("ij,ij->i", n_cast_t, n_t) < 0.0
-        sel, n_t = sel[facing], n_t[facing]
+        share = share * _smoothstep(-np.einsum("ij,ij->i", n_cast_t, n_t) / 0.1)
+    on = share > 0.0
+    sel, n_t, share = sel[on], n_t[on], share[on]
     depth = -phi[sel]
-    P_el, dP, W = cm.pressure_law(depth)
+    P_el, dP, W = (share * v for v in cm.pressure_law(depth))
     A = cm.areas[sel]
     n_g = n_t @ R_t.T
     x_g = cm.centroids[sel] @ R_c.T + p_c
@@ -52,7 +58,10 @@ def reference(cm: ContactModel, R_c, p_c, R_t, p_t, v_c=None, w_c=None, v_t=None
     f_all = f_n + f_fric
     F = f_all.sum(axis=0)
     T = np.cross(x_g, f_all).sum(axis=0)
-    return dict(force=F, moment=T - np.cross(p_c, F), normal_force=np.linalg.norm(f_n.sum(0)),
+    # a face without a direction (share 0) still tells how deep a body has gone
+    blind = -phi[np.nonzero(phi < 0.0)[0][_smoothstep((norm - 0.25) / 0.5) == 0.0]]
+    return dict(max_depth=max(depth.max(initial=0.0), blind.max(initial=0.0)),
+                force=F, moment=T - np.cross(p_c, F), normal_force=np.linalg.norm(f_n.sum(0)),
                 area=A.sum(), faces=cm.face_index[sel], pressure=P, depth=depth,
                 energy=W @ A, stiffness=slope @ A,
                 damping=(cm.c * P_el + cm.mu * P / cm.v_ref) @ A,
@@ -72,7 +81,7 @@ def same(r, ref) -> None:
     np.testing.assert_allclose(r.pressure[ref["faces"]], ref["pressure"], rtol=1e-9)
     if ref["faces"].size:
         np.testing.assert_allclose(r.cop, ref["cop"], rtol=1e-10)
-        assert r.max_depth == pytest.approx(ref["depth"].max(), rel=1e-9)
+    assert r.max_depth == pytest.approx(ref["max_depth"], rel=1e-9)
 
 
 @pytest.fixture(scope="module")
@@ -125,3 +134,42 @@ def test_kernel_matches_whole_array_contact_with_damping_and_a_moving_target(law
         r = cm.evaluate(R_c, p_c, R_t, p_t, *vel)
         same(r, reference(cm, R_c, p_c, R_t, p_t, *vel))
         assert r.contact_faces.size > 20
+
+
+def _plate(half: float) -> tuple[np.ndarray, np.ndarray]:
+    """A square of two triangles facing −z."""
+    v = np.array([[-half, -half, 0], [half, -half, 0], [half, half, 0], [-half, half, 0.0]])
+    return v, np.array([[0, 2, 1], [0, 3, 2]])
+
+
+def test_the_force_fades_where_the_field_turns_round_at_an_open_sheets_rim():
+    # the cell at a rim: 0.2 mm behind the sheet throughout, the nodes' normals +z on the
+    # sheet's side and flipped beyond it (the meniscus face behind the femoral cartilage's
+    # rim that stalled the quasi-static knee: |grad| 0.03 there, culled after 2 um)
+    data = np.zeros((4, 3, 3, 4))
+    data[..., 0] = -0.2e-3
+    data[:2, ..., 3], data[2:, ..., 3] = 1.0, -1.0
+    field = DistanceField(np.zeros(3), 1e-3, data, False, 7e-3)
+    half = 1e-4
+    cm = ContactModel(pair(_plate(half), plane()), field=field)
+    full = float(cm.pressure_law(np.array([0.2e-3]))[0][0] * cm.areas.sum())
+    xs = np.linspace(1e-3 + half, 2e-3 - half, 2001)          # 0.4 um steps across the cell
+    F = np.array([cm.evaluate(I3, np.array([x, 1e-3, 1e-3]), I3, O3).force for x in xs])
+    assert F[0, 2] == pytest.approx(full, rel=0.01) and not F[-1].any()
+    assert np.abs(np.diff(F[:, 2])).max() < 0.005 * full       # before: all of it at once
+    assert np.all(np.diff(F[:, 2]) <= 1e-12 * full)            # fading, never pushing back
+
+
+def test_a_face_turning_edge_on_fades_out_of_contact(plane_field_1mm):
+    cm = ContactModel(pair(_plate(1e-4), plane()), field=plane_field_1mm)
+    full = float(cm.pressure_law(np.array([0.3e-3]))[0][0] * cm.areas.sum())
+    angles = np.radians(np.linspace(80.0, 100.0, 2001))       # 0.01 deg steps
+    F = np.array([cm.evaluate(rotation([0, 1, 0], a), np.array([0.0, 0.0, -0.3e-3]),
+                              I3, O3).force[2] for a in angles])
+    assert F[0] == pytest.approx(full, rel=1e-6) and F[-1] == 0.0
+    assert np.abs(np.diff(F)).max() < 0.005 * full             # before: culled at 90 deg
+
+
+@pytest.fixture(scope="module")
+def plane_field_1mm():
+    return DistanceField.build(*plane(), spacing=1e-3, padding=7e-3)

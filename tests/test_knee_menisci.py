@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import math
 
+import h5py
 import numpy as np
 import pytest
 from conftest import assert_off_by_default
@@ -128,3 +129,26 @@ def test_an_explicit_run_with_menisci_stays_finite():
     assert np.all(np.isfinite(unit.q)) and np.all(np.isfinite(unit.qd))
     assert deepest < min(cm.through_depth for cm in m.pairs.values())
     assert unit.y["meniscus.medial.force"] + unit.y["meniscus.lateral.force"] > 0.0
+
+
+def test_a_strong_lateral_meniscus_solves_through_the_laxity_tests_at_15_deg(tmp_path):
+    """Measured: at 0.756 the lateral meniscus pressed a face behind the femoral cartilage's
+    rim, whose force jumped by 0.42 N in a 2 um slide, and the quasi-static knee stalled on
+    the jump at 0.13 N under the valgus hold (t = 16.05 s). The force now fades there
+    (``contact``), and the whole test sequence solves."""
+    from orchestrator.run import build_execution
+    from orchestrator.scenario import find_scenario, load_scenario
+    scenario = load_scenario(find_scenario("laxity"), [
+        "rig.angles=15", "rig.settle_time=2.0", "rig.hold_time=1.5",
+        "knee.solver=quasi_static", "knee.meniscus.lateral=0.756498"])
+    scenario.stop_time = 18.0
+    scenario.record = [("knee", "meniscus.lateral.force")]
+    for spec in scenario.instances.values():
+        if spec.unit is not None:
+            spec.backend = "inprocess"
+    execution, _ = build_execution(scenario, tmp_path / "run.h5")
+    execution.run()
+    with h5py.File(tmp_path / "run.h5", "r") as f:
+        lateral = f["knee/meniscus.lateral.force"][()]
+        assert f["time"][-1] == pytest.approx(18.0)
+    assert lateral.max() > 10.0             # the meniscus carried load throughout the tests

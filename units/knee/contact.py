@@ -12,11 +12,21 @@ depth d = max(0, −φ(x)), φ the target's signed distance field (``distance_fi
 its normal faces the target's (n_cast · n_target < 0: a face seen from behind is an edge
 or the far side of the sheet, not a contact). The face force acts at the centroid, along
 the target's outward normal at that point (the normalised field gradient), with magnitude
-P·A: pushing the casting body out of the target (where the interpolated gradient
-vanishes, in the cell at an open sheet's rim, the casting normal reversed stands in). The
-target receives the opposite force at the same point, so Newton's third law holds for
-moments about any point. The centre of pressure is ∫P·x dA / ∫P dA, i.e. the casting
-centroids weighted by their face loads P·A.
+w·P·A: pushing the casting body out of the target. The target receives the opposite force
+at the same point, so Newton's third law holds for moments about any point.
+
+The share w ∈ [0, 1] is 1 in any ordinary contact and makes the force continuous where it
+would otherwise jump: w = S((|∇φ| − 0.25)/0.5) · S(−n_cast·n_target / 0.1), S the
+smoothstep (``contact_kernel``). The first factor: in the cell at an open sheet's rim the
+nodes' normals flip, the interpolated gradient shrinks to nothing and its direction turns
+through 180°; the pressure fades there instead of acting along that direction (measured: a
+meniscus face behind the femoral cartilage's rim, 0.42 N, turned from facing to culled in
+a 2 µm slide, so the quasi-static solver stalled on the jump at 0.13 N). The second: a
+face turning edge-on fades out instead of being culled at once. The depth, pressure,
+energy and stiffness of a face are its law's × w.
+
+The centre of pressure is ∫P·x dA / ∫P dA, i.e. the casting centroids weighted by their
+face loads P·A.
 
 Pressure laws (K = E(1−ν)/((1+ν)(1−2ν)), the confined-compression modulus)
 --------------------------------------------------------------------------

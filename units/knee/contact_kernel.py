@@ -20,9 +20,15 @@ import math
 import numpy as np
 from numba import njit
 
-#: the gradient norm below which the interpolated field gives no direction (rim cells,
-#: far field) and the casting normal reversed stands in (Smith2018's ray direction)
-WEAK_GRADIENT = 1e-3
+#: the interpolated gradient's norm over which a face's pressure ramps from none to full
+#: (``contact``, Geometry): the stored normals are unit vectors, so |∇φ| ≈ 1 wherever the
+#: field is a distance (≥ 0.999 behind a facetted surface of 1 mm edges and 20 mm radius);
+#: it falls to 0 only in the cell at an open sheet's rim, where the nodes' normals flip,
+#: and in the far field beyond the band
+RIM_RAMP = (0.25, 0.75)
+#: the facing −n_cast·n_target over which a face's pressure ramps from none to full when
+#: back faces are culled: a face seen edge-on (within 6° of it) carries part of its load
+FACING_RAMP = 0.1
 #: slots of the ``totals`` array the kernel fills
 (FORCE, MOMENT, NORMAL, COP, COP_CASTING) = (0, 3, 6, 9, 12)
 AREA, LOAD, MAX_PRESSURE, MAX_DEPTH, ENERGY, STIFFNESS, DAMPING = range(15, 22)
@@ -41,6 +47,17 @@ def _pressure(law: int, d: float, K: float, h: float, d_cap: float, P_cap: float
         return P_cap + k_cap * e, k_cap, W_cap + P_cap * e + 0.5 * k_cap * e * e
     r = math.log1p(-d / h)
     return -K * r, K / (h - d), K * ((h - d) * r + d)
+
+
+@njit(cache=True)
+def smoothstep(x: float) -> float:
+    """0 for x ≤ 0, 1 for x ≥ 1, 3x² − 2x³ between: a ramp with a continuous slope, so a
+    solver's Newton steps see no kink."""
+    if x <= 0.0:
+        return 0.0
+    if x >= 1.0:
+        return 1.0
+    return x * x * (3.0 - 2.0 * x)
 
 
 @njit(cache=True)
@@ -120,16 +137,22 @@ def contact_loads(centroids: np.ndarray, normals: np.ndarray, areas: np.ndarray,
         m0 = R_rel[0, 0] * nx + R_rel[0, 1] * ny + R_rel[0, 2] * nz
         m1 = R_rel[1, 0] * nx + R_rel[1, 1] * ny + R_rel[1, 2] * nz
         m2 = R_rel[2, 0] * nx + R_rel[2, 1] * ny + R_rel[2, 2] * nz
-        norm = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
-        if norm < WEAK_GRADIENT:
-            t0, t1, t2 = -m0, -m1, -m2
-        else:
-            t0, t1, t2 = g0 / norm, g1 / norm, g2 / norm
-        if cull and not (m0 * t0 + m1 * t1 + m2 * t2 < 0.0):
-            continue
-
         d = -phi
+        norm = math.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+        share = smoothstep((norm - RIM_RAMP[0]) / (RIM_RAMP[1] - RIM_RAMP[0]))
+        if share == 0.0:
+            # no direction: an open sheet's rim or the far field, whose depth still tells
+            # a body passing through
+            totals[MAX_DEPTH] = max(totals[MAX_DEPTH], d)
+            continue
+        t0, t1, t2 = g0 / norm, g1 / norm, g2 / norm
+        if cull:
+            share *= smoothstep(-(m0 * t0 + m1 * t1 + m2 * t2) / FACING_RAMP)
+            if share == 0.0:
+                continue
+
         P_el, dP, W = _pressure(law, d, K, h, d_cap, P_cap, k_cap, W_cap)
+        P_el, dP, W = share * P_el, share * dP, share * W
         A = areas[i]
         n0 = R_t[0, 0] * t0 + R_t[0, 1] * t1 + R_t[0, 2] * t2
         n1 = R_t[1, 0] * t0 + R_t[1, 1] * t1 + R_t[1, 2] * t2
