@@ -23,7 +23,7 @@ through 180°; the pressure fades there instead of acting along that direction (
 meniscus face behind the femoral cartilage's rim, 0.42 N, turned from facing to culled in
 a 2 µm slide, so the quasi-static solver stalled on the jump at 0.13 N). The second: a
 face turning edge-on fades out instead of being culled at once. The depth, pressure,
-energy and stiffness of a face are its law's × w.
+energy and stiffness of a face are its law's × w (its depth is the field's).
 
 The centre of pressure is ∫P·x dA / ∫P dA, i.e. the casting centroids weighted by their
 face loads P·A.
