@@ -25,7 +25,11 @@ The method, in the order it runs (every model evaluation through the log and the
    finite-difference columns run in parallel, from the linear estimate and from half of it
    (a strength with no signature at zero, which only modulates another, from midway into
    each side of its range); a run the knee cannot solve is a rejected step. Ranked by
-   AIC = χ² + 2k.
+   AIC = χ² + 2k. While the best fit still leaves more than noise (χ² beyond the χ²(N − k)
+   upper ``ALPHA`` quantile), the next ``FITTED`` of the ranking are fitted too, ``WIDEN``
+   rounds at most: the linear screen at strength zero ranks a cause that acts only past a
+   threshold below its first-order mimics (measured, seed 2: a thigh-calf contact ninth,
+   behind the PFL's and MPFL's variants, whose best fit left 15 × noise).
    A second cause is added only when, on what the first leaves, its score test passes the
    same corrected level and the joint fit lowers the AIC.
 4. **Ambiguity.** A candidate whose fit explains the data as well as the best (Δχ², over the
@@ -65,6 +69,8 @@ from .wall_limit import WallTimeExceeded
 
 STEP = 0.1
 FITTED = 4
+#: rounds of FITTED more candidates while the best fit is beyond noise
+WIDEN = 1
 #: of the fitted candidates, at most this many on one structure (``_diverse``)
 PER_STRUCTURE = 2
 EXPLAINED = 0.5
@@ -251,8 +257,14 @@ class Diagnoser:
         ambiguous: list[str] = []
         separating: dict[str, Any] = {}
         if significant:
-            fits = fit([[s] for s in _diverse(significant, FITTED)], r0, P,
-                       self._fit_runs)
+            order = _diverse(significant, len(significant))
+            fits = fit([[s] for s in order[:FITTED]], r0, P, self._fit_runs)
+            for k in range(1, WIDEN + 1):
+                if not fits or len(order) <= k * FITTED or self._within_noise(
+                        min(fits, key=lambda f: f.aic)):
+                    break
+                fits += fit([[s] for s in order[k * FITTED:(k + 1) * FITTED]], r0, P,
+                            self._fit_runs)
             fits.sort(key=lambda f: f.aic)
         if not fits:
             verdict = "explained_by_noise" if consistent and not significant else "unexplained"
@@ -292,7 +304,7 @@ class Diagnoser:
             ha = self._final_runs(self.holdout_models, causes) if causes else hb
             before_runs.update({m.name: r for m, r in zip(self.holdout_models, hb)})
             if isinstance(ha, str):
-                holdout = _unrun(channel_report(self.holdout_models, hb, hb), ha)
+                holdout = _unrun(self.holdout_models, hb, ha)
             else:
                 holdout = channel_report(self.holdout_models, hb, ha)
                 after_runs.update({m.name: r for m, r in zip(self.holdout_models, ha)})
@@ -327,6 +339,9 @@ class Diagnoser:
                                     f"baseline, at least {LIMIT_FLOOR:g} s")
         n = len(self.fit_models)
         return runs[:n], runs[n:]
+
+    def _within_noise(self, fit: Fit) -> bool:
+        return fit.chi2 <= stats.chi2.ppf(1.0 - ALPHA, max(1, self.problem.n - fit.k))
 
     def _fit_runs(self, settings: list) -> list:
         return self.runs(self.fit_models, settings)
@@ -436,14 +451,13 @@ class Diagnoser:
         return out
 
 
-def _unrun(report: dict[str, Any], error: str) -> dict[str, Any]:
+def _unrun(models: Sequence[TrialModel], before: Sequence[dict], error: str
+           ) -> dict[str, Any]:
     """The holdout report when the extended model cannot run a holdout trial (the
-    quasi-static knee can stall where a fitted strength is strong; measured: a lateral
-    meniscus at 0.76 at 15 deg): the "before" kept, no "after", no gain, and why."""
-    for c in report["channels"].values():
-        c["rms_after"] = c["rms_normalized_after"] = None
-    return {**report, "rms_normalized_after": None, "_after": None, "gain": None,
-            "gain_ci95": None, "informative": None, "error": error}
+    quasi-static knee can fail where a fitted strength is strong): the "before" kept, no
+    "after", no gain, and why."""
+    return {**channel_report(models, before, None), "gain": None, "gain_ci95": None,
+            "informative": None, "error": error}
 
 
 def diagnose(study: Study, output: Path, *, workers: int = 2, scheduler: str | None = None,

@@ -57,25 +57,30 @@ def collinearity(a: Score, b: Score) -> float:
 
 
 def channel_report(models: Sequence[TrialModel], before: Sequence[dict],
-                    after: Sequence[dict]) -> dict[str, Any]:
+                   after: Sequence[dict] | None) -> dict[str, Any]:
+    """Per channel and over all, the RMS of the residual before and after (``after`` None:
+    the extended model could not run these trials; the "after" entries are None)."""
+    def rms(e: np.ndarray | None, s: float = 1.0) -> float | None:
+        return None if e is None else float(np.sqrt(np.mean((e * s) ** 2)))
+
     channels, rb, ra = {}, [], []
-    for m, b, a in zip(models, before, after):
-        yb, ya = m.reduce(b), m.reduce(a)
+    for k, (m, b) in enumerate(zip(models, before)):
+        yb = m.reduce(b)
+        ya = None if after is None else m.reduce(after[k])
         for c in m.channels:
             s = m.compare.s[c.name]
             eb = (m.compare.y[c.name] - yb[c.name]) / s
-            ea = (m.compare.y[c.name] - ya[c.name]) / s
+            ea = None if ya is None else (m.compare.y[c.name] - ya[c.name]) / s
             rb.append(eb)
             ra.append(ea)
             channels[f"{m.name}:{c.name}"] = {
                 "unit": c.unit, "noise": c.sigma, "noise_source": c.noise_source,
-                "rms_before": float(np.sqrt(np.mean((eb * s) ** 2))),
-                "rms_after": float(np.sqrt(np.mean((ea * s) ** 2))),
-                "rms_normalized_before": float(np.sqrt(np.mean(eb ** 2))),
-                "rms_normalized_after": float(np.sqrt(np.mean(ea ** 2)))}
-    b, a = np.concatenate(rb), np.concatenate(ra)
-    return {"channels": channels, "rms_normalized_before": float(np.sqrt(np.mean(b ** 2))),
-            "rms_normalized_after": float(np.sqrt(np.mean(a ** 2))), "compared_values": b.size,
+                "rms_before": rms(eb, s), "rms_after": rms(ea, s),
+                "rms_normalized_before": rms(eb), "rms_normalized_after": rms(ea)}
+    b = np.concatenate(rb)
+    a = None if after is None else np.concatenate(ra)
+    return {"channels": channels, "rms_normalized_before": rms(b),
+            "rms_normalized_after": rms(a), "compared_values": b.size,
             "_before": b, "_after": a}
 
 
