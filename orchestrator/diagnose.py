@@ -257,15 +257,7 @@ class Diagnoser:
         ambiguous: list[str] = []
         separating: dict[str, Any] = {}
         if significant:
-            order = _diverse(significant, len(significant))
-            fits = fit([[s] for s in order[:FITTED]], r0, P, self._fit_runs)
-            for k in range(1, WIDEN + 1):
-                if not fits or len(order) <= k * FITTED or self._within_noise(
-                        min(fits, key=lambda f: f.aic)):
-                    break
-                fits += fit([[s] for s in order[k * FITTED:(k + 1) * FITTED]], r0, P,
-                            self._fit_runs)
-            fits.sort(key=lambda f: f.aic)
+            fits = self.fit_ranked(significant, r0)
         if not fits:
             verdict = "explained_by_noise" if consistent and not significant else "unexplained"
         else:
@@ -339,6 +331,19 @@ class Diagnoser:
                                     f"baseline, at least {LIMIT_FLOOR:g} s")
         n = len(self.fit_models)
         return runs[:n], runs[n:]
+
+    def fit_ranked(self, significant: Sequence[Score], r0: np.ndarray) -> list[Fit]:
+        """The fits of the first ``FITTED`` of the ranking (``_diverse``), and of the next
+        ``FITTED`` while the best is beyond noise (``WIDEN`` rounds), best AIC first."""
+        order = _diverse(significant, len(significant))
+        fits = fit([[s] for s in order[:FITTED]], r0, self.problem, self._fit_runs)
+        for k in range(1, WIDEN + 1):
+            if not fits or len(order) <= k * FITTED or self._within_noise(
+                    min(fits, key=lambda f: f.aic)):
+                break
+            fits += fit([[s] for s in order[k * FITTED:(k + 1) * FITTED]], r0,
+                        self.problem, self._fit_runs)
+        return sorted(fits, key=lambda f: f.aic)
 
     def _within_noise(self, fit: Fit) -> bool:
         return fit.chi2 <= stats.chi2.ppf(1.0 - ALPHA, max(1, self.problem.n - fit.k))

@@ -214,3 +214,29 @@ def test_the_fitted_candidates_spread_over_structures():
     chosen = [s.candidate.id for s in _diverse(ranked, 4)]
     assert chosen == ["attachment:PFL.insertion", "attachment:PFL.origin",
                       "thigh_calf_contact", "loss:ACL"]
+
+
+@pytest.mark.parametrize("left, fitted", [(1.0, 4), (3.0, 8)])
+def test_the_next_of_the_ranking_are_fitted_while_the_best_leaves_more_than_noise(
+        monkeypatch, left, fitted):
+    from types import SimpleNamespace
+
+    from orchestrator import diagnose as D
+    from orchestrator.candidates import knee_candidates
+    from orchestrator.diagnosis_statistics import Score
+    from orchestrator.fitting import Fit
+    from units import registry
+    ranked = [Score(c, None) for c in knee_candidates(registry.get("knee").declare())
+              if c.family in ("reference_strain", "loss")][:12]
+    n = 100
+
+    def fake_fit(groups, r0, problem, run):     # every fit leaves `left` x noise (RMS)
+        return [Fit(g[0].candidate, {}, left ** 2 * n, None, None, 0) for g in groups]
+
+    monkeypatch.setattr(D, "fit", fake_fit)
+    diagnoser = D.Diagnoser.__new__(D.Diagnoser)
+    diagnoser.problem = SimpleNamespace(n=n)
+    fits = diagnoser.fit_ranked(ranked, np.zeros(n))
+    assert len(fits) == fitted
+    assert [f.candidate.id for f in fits] == [
+        s.candidate.id for s in D._diverse(ranked, len(ranked))][:fitted]
