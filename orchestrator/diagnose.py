@@ -248,7 +248,7 @@ class Diagnoser:
         base, hb = self.baselines()
         r0 = P.residual(base)
         chi0 = float(r0 @ r0)
-        consistent = chi0 <= stats.chi2.ppf(1.0 - ALPHA, P.n)
+        consistent = self._within_noise(chi0, 0)
         scores = self.scores(r0, base)
         significant = [s for s in scores if s.p_adjusted < ALPHA]
         fits: list[Fit] = []
@@ -338,15 +338,18 @@ class Diagnoser:
         order = _diverse(significant, len(significant))
         fits = fit([[s] for s in order[:FITTED]], r0, self.problem, self._fit_runs)
         for k in range(1, WIDEN + 1):
-            if not fits or len(order) <= k * FITTED or self._within_noise(
-                    min(fits, key=lambda f: f.aic)):
+            best = min(fits, key=lambda f: f.aic, default=None)
+            if (best is None or len(order) <= k * FITTED
+                    or self._within_noise(best.chi2, best.k)):
                 break
             fits += fit([[s] for s in order[k * FITTED:(k + 1) * FITTED]], r0,
                         self.problem, self._fit_runs)
         return sorted(fits, key=lambda f: f.aic)
 
-    def _within_noise(self, fit: Fit) -> bool:
-        return fit.chi2 <= stats.chi2.ppf(1.0 - ALPHA, max(1, self.problem.n - fit.k))
+    def _within_noise(self, chi2: float, k: int) -> bool:
+        """χ² of the fit trials with k strengths fitted is not beyond the χ²(N − k) upper
+        ``ALPHA`` quantile."""
+        return chi2 <= stats.chi2.ppf(1.0 - ALPHA, max(1, self.problem.n - k))
 
     def _fit_runs(self, settings: list) -> list:
         return self.runs(self.fit_models, settings)
