@@ -9,6 +9,7 @@ import pytest
 from test_contact import I3, O3, ball_cap, icosphere, pair, plane, rotation, submesh
 
 from units.knee.contact import ContactModel
+from units.knee.contact_kernel import FACING_RAMP, RIM_RAMP
 from units.knee.distance_field import DistanceField
 from units.knee.dynamics import N_Q
 
@@ -16,6 +17,10 @@ from units.knee.dynamics import N_Q
 def _smoothstep(x: np.ndarray) -> np.ndarray:
     x = np.clip(x, 0.0, 1.0)
     return x * x * (3.0 - 2.0 * x)
+
+
+def _rim_share(norm: np.ndarray) -> np.ndarray:
+    return _smoothstep((norm - RIM_RAMP[0]) / (RIM_RAMP[1] - RIM_RAMP[0]))
 
 
 def reference(cm: ContactModel, R_c, p_c, R_t, p_t, v_c=None, w_c=None, v_t=None, w_t=None):
@@ -28,10 +33,10 @@ def reference(cm: ContactModel, R_c, p_c, R_t, p_t, v_c=None, w_c=None, v_t=None
     grad = cm.field.gradient(x_t[sel])
     norm = np.sqrt(np.einsum("ij,ij->i", grad, grad))
     n_cast_t = cm.normals[sel] @ R_rel.T
-    share = _smoothstep((norm - 0.25) / 0.5)
+    share = _rim_share(norm)
     n_t = grad / np.maximum(norm, 1e-300)[:, None]
     if cm.cull:
-        share = share * _smoothstep(-np.einsum("ij,ij->i", n_cast_t, n_t) / 0.1)
+        share = share * _smoothstep(-np.einsum("ij,ij->i", n_cast_t, n_t) / FACING_RAMP)
     on = share > 0.0
     sel, n_t, share = sel[on], n_t[on], share[on]
     depth = -phi[sel]
@@ -59,7 +64,7 @@ def reference(cm: ContactModel, R_c, p_c, R_t, p_t, v_c=None, w_c=None, v_t=None
     F = f_all.sum(axis=0)
     T = np.cross(x_g, f_all).sum(axis=0)
     # a face without a direction (share 0) still tells how deep a body has gone
-    blind = -phi[np.nonzero(phi < 0.0)[0][_smoothstep((norm - 0.25) / 0.5) == 0.0]]
+    blind = -phi[np.nonzero(phi < 0.0)[0][_rim_share(norm) == 0.0]]
     return dict(max_depth=max(depth.max(initial=0.0), blind.max(initial=0.0)),
                 force=F, moment=T - np.cross(p_c, F), normal_force=np.linalg.norm(f_n.sum(0)),
                 area=A.sum(), faces=cm.face_index[sel], pressure=P, depth=depth,
