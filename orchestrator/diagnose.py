@@ -40,7 +40,11 @@ The method, in the order it runs (every model evaluation through the log and the
    of their signatures at zero) is in the ranking: a high index with a clearly worse fit
    means the data separate them only through the model's nonlinearity.
 5. **Gain** on the holdout trials only: 1 − RMS_after/RMS_before of their normalized residual,
-   with a bootstrap 95 % interval over their compared values.
+   with a bootstrap 95 % interval over their compared values. A cause found that no holdout
+   trial shows (none held out, or their baseline within noise, so a gain could not confirm
+   it): the trial of the menu where the extended model moves the prediction most is named
+   (``separating.gain_trial``): measured, seed 1, a posterior capsule 40 % lost shows
+   Δχ² 27 at 5, 15 and 45 deg and 321 at the fit's 0, 30 and 60 deg under half the loads.
 ``unexplained``: the residual is beyond noise and no candidate is significant, or the best
 fit removes less than ``EXPLAINED`` of the excess χ².
 """
@@ -62,7 +66,7 @@ from .diagnosis_statistics import ALPHA, Score, channel_report, collinearity, ga
 from .fitting import Fit, Problem, fit
 from .pool import make_pool
 from .scenario import load_scenario
-from .separating import difference, proposals
+from .separating import difference, gain_trial, proposals
 from .study import Study
 from .trial_model import EvaluationCache, TrialModel, evaluate, trial_model
 from .wall_limit import WallTimeExceeded
@@ -106,6 +110,8 @@ class Diagnosis:
     timed_out: int = 0
     #: per trial, the wall-clock seconds an evaluation after its baseline could take
     time_limits: dict[str, float | None] = field(default_factory=dict)
+    #: a cause found that no holdout trial shows: the trial that would (``gain_trial``)
+    holdout_proposal: dict[str, Any] | None = None
 
 
 class Evaluator:
@@ -224,13 +230,7 @@ class Diagnoser:
              ) -> list[list[dict[str, np.ndarray]] | str]:
         """For each setting (a list of (candidate, values) switched on together), one run per
         trial; a setting whose run failed gives the error text."""
-        jobs = []
-        for setting in settings:
-            per_trial = [[] for _ in models]
-            for candidate, values in setting:
-                for k, sets in enumerate(candidate_sets(models, candidate, values)):
-                    per_trial[k] += sets
-            jobs += [(m, sets) for m, sets in zip(models, per_trial)]
+        jobs = [job for setting in settings for job in _jobs(models, setting)]
         self.ev.expect(len(jobs))
         flat = self.ev.batch(jobs)
         out = []
@@ -304,12 +304,16 @@ class Diagnoser:
         if ambiguous:
             separating = self.separate(causes[0], [f for f in fits
                                                    if f.candidate.id in ambiguous])
+        proposal = None
+        if verdict == "cause_found" and not (holdout and holdout["informative"]):
+            proposal = self.propose_holdout(causes)
         return Diagnosis(verdict, causes, ambiguous, scores, fits, chi0, P.n, fit_report,
                          holdout, separating, self.ev.done, self.ev.computed,
                          time.perf_counter() - start, phi, before_runs, after_runs,
                          self.ev.failed, self.ev.timed_out,
                          {m.name: m.time_limit for m in [*self.fit_models,
-                                                         *self.holdout_models]})
+                                                         *self.holdout_models]},
+                         proposal)
 
     def baselines(self) -> tuple[list[dict[str, np.ndarray]], list[dict[str, np.ndarray]]]:
         """The fit and the holdout trials as the study gives them, in one batch; each
@@ -430,6 +434,20 @@ class Diagnoser:
         return Fit(s.candidate, joint.values[s.candidate.id], joint.chi2, joint.jacobian,
                    joint.residual, joint.evaluations, column=best.k)
 
+    def propose_holdout(self, causes: Sequence[Fit]) -> dict[str, Any] | None:
+        """The trial of the menu (``separating.proposals``) that would show the gain of a
+        cause that the study's holdout trials cannot (none, or their baseline within
+        noise), run under the baseline and the extended model; trials either cannot run
+        are left out."""
+        menu = proposals([*self.fit_models, *self.holdout_models])
+        jobs = [*((m, []) for m in menu),
+                *_jobs(menu, [(c.candidate, c.values) for c in causes])]
+        self.ev.expect(len(jobs))
+        flat = self.ev.batch(jobs)
+        ran = [(m, b, a) for m, b, a in zip(menu, flat[:len(menu)], flat[len(menu):])
+               if not isinstance(b, str) and not isinstance(a, str)]
+        return gain_trial(*map(list, zip(*ran))) if ran else None
+
     def separate(self, best: Fit, others: Sequence[Fit]) -> dict[str, Any]:
         """Per ambiguous candidate: the holdout trial and channel where its fitted prediction
         and the best's differ most (in noise units), and the same over the menu of trials
@@ -453,10 +471,20 @@ class Diagnoser:
                 entry = out.setdefault(o.candidate.id, {"holdout": None, "proposed": None})
                 entry[key] = top
                 if key == "proposed":     # what to add to the study to run it
-                    entry[key] = {**top, "set": model.trial.overrides[-2:],
+                    entry[key] = {**top, "set": model.adds,
                                   "menu": {n: w["rms_difference_in_noise"]
                                            for n, w in where.items()}}
         return out
+
+
+def _jobs(models: Sequence[TrialModel], setting: Sequence[tuple[Candidate, dict]]
+          ) -> list[tuple[TrialModel, list[str]]]:
+    """One evaluation per trial with every (candidate, values) of ``setting`` switched on."""
+    per_trial: list[list[str]] = [[] for _ in models]
+    for candidate, values in setting:
+        for k, sets in enumerate(candidate_sets(models, candidate, values)):
+            per_trial[k] += sets
+    return list(zip(models, per_trial))
 
 
 def _unrun(models: Sequence[TrialModel], before: Sequence[dict], error: str

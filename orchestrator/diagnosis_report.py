@@ -57,6 +57,18 @@ def _parameters(fit: "Fit", phi: float) -> dict[str, Any]:
     return out
 
 
+def _proposal(p: dict[str, Any], none_held: bool) -> str:
+    """The held-out trial that would show the gain, for a person."""
+    first = ("No trial is held out, so the gain is not measured. " if none_held
+             else "")
+    verdict = ("its baseline would be beyond noise, so it would show the gain" if p["shows"]
+               else "even there it is within noise: no trial of the menu would show the gain")
+    return (f"{first}Of the trials the rig could add, the extended model moves the prediction "
+            f"most on {p['trial']} (`set: {', '.join(p['set'])}`): Δχ² {p['delta_chi2']:.1f} "
+            f"over its {p['compared_values']} compared values, most on {p['channel']}; "
+            f"{verdict}.")
+
+
 def _clean(report: dict[str, Any] | None) -> dict[str, Any] | None:
     if report is None:
         return None
@@ -89,6 +101,7 @@ def as_json(d: "Diagnosis", solver_overrides: Sequence[str]) -> dict[str, Any]:
         "baseline": {"chi2": d.baseline_chi2, "compared_values": d.n},
         "fit": {**_clean(d.fit_residuals), "variance_factor": d.phi},
         "holdout": _clean(d.holdout),
+        "holdout_proposal": d.holdout_proposal,
         "evaluations": d.evaluations,
         "evaluations_computed": d.computed,
         "evaluations_failed": d.failed,
@@ -160,6 +173,8 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
             lines += ["", "The held-out trials are within noise before the change: they do "
                       "not show the misfit, so their gain cannot confirm the cause; hold out "
                       "a trial that loads what the cause changes."]
+    if d.holdout_proposal is not None:
+        lines += ["", _proposal(d.holdout_proposal, d.holdout is None)]
     lines += ["", f"{d.evaluations} model evaluations ({d.computed} run, the rest from the "
               f"log), {d.wall_time_s:.0f} s."
               + (f" {d.failed} of them failed (a rejected step or candidate)"

@@ -4,8 +4,12 @@ lab could add, each predicted under every rival fit, ranked by how far the predi
 A diagnosis that ends ``ambiguous`` has two (or more) fitted causes that explain the data
 equally well. The question a person then asks is what to measure next. The menu holds the
 trials that the study's own rigs can run and the study has not: for a laxity rig, its six
-tests at each flexion angle of ``MENU_ANGLES`` that no trial of the study holds, under the
-trial's other settings (the quadriceps load, the condition). Each proposal is a trial
+tests at each flexion angle of ``MENU_ANGLES`` that no trial of the study holds, and at the
+first fit trial's own angles under ``LOAD_FACTOR`` of its loads (a ligament's stiffness and
+its slack length part with the load, and a cause that acts only at the angles fitted shows
+there again), under the trial's other settings (the quadriceps load, the condition). The
+same menu names the holdout a diagnosis lacks (``gain_trial``): where the extended model's
+prediction moves most from the baseline's. Each proposal is a trial
 model without data: its "measured" grid is the fit trial's sampling interval over the
 proposal's schedule, its compared values are the rest segments of the schedule (the end of
 each settle and hold, as the data's rest segments are), and their noise the fit trial's per
@@ -20,14 +24,16 @@ trials are then all the report can point to.
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
+from scipy import stats
 
 from units.rig.laxity import TESTS, LaxityRig, schedule
 
+from .diagnosis_statistics import ALPHA
 from .measured import Measured
 from .scenario import load_scenario
 from .trial_model import Comparison, TrialModel
@@ -39,6 +45,16 @@ SEPARATES = 2.0
 MENU_ANGLES = (0.0, 15.0, 30.0, 45.0, 60.0, 75.0, 90.0, 105.0, 120.0, 135.0)
 #: of each settle and hold phase, the trailing part compared (s): at rest in the data
 REST_PART = 0.5
+#: the loads of the menu's trial at the fit trial's own angles, a fraction of the trial's:
+#: half, the middle of the load-displacement curve whose end the fit trial holds
+LOAD_FACTOR = 0.5
+LOADS = ("ap_force", "ie_torque", "vv_torque")
+
+
+@dataclass
+class Proposal(TrialModel):
+    #: what a study adds to the trial it comes from to run it, as --set items
+    adds: list[str] = field(default_factory=list)
 
 
 def _rig(model: TrialModel) -> tuple[str, dict[str, Any]] | None:
@@ -63,11 +79,18 @@ def proposals(models: Sequence[TrialModel]) -> list[TrialModel]:
     if first is None:
         return []
     rig, p = rigs[first.name]
-    return [_proposal(first, rig, {**p, "angles": f"{angle:g}", "tests": ",".join(TESTS)},
-                      angle) for angle in MENU_ANGLES if angle not in held]
+    tests = ",".join(TESTS)
+    menu = [_proposal(first, rig, p, f"{angle:g}deg", {"angles": f"{angle:g}", "tests": tests})
+            for angle in MENU_ANGLES if angle not in held]
+    loads = {k: f"{LOAD_FACTOR * float(p[k]):g}" for k in LOADS}
+    return menu + [_proposal(first, rig, p, f"{LOAD_FACTOR:g}load",
+                             {"angles": p["angles"], "tests": tests, **loads})]
 
 
-def _proposal(m: TrialModel, rig: str, p: dict[str, Any], angle: float) -> TrialModel:
+def _proposal(m: TrialModel, rig: str, p: dict[str, Any], label: str, changes: dict[str, str]
+              ) -> Proposal:
+    p = {**p, **changes}
+    adds = [f"{rig}.{k}={v}" for k, v in changes.items()]
     phases = schedule(p)
     stop = phases[-1].end
     dt = float(np.median(np.diff(m.measured.time)))
@@ -80,18 +103,17 @@ def _proposal(m: TrialModel, rig: str, p: dict[str, Any], angle: float) -> Trial
             if b > a:
                 segments.append((a, b))
     n = np.array([b - a for a, b in segments], float)
-    trial = replace(m.trial, name=f"{m.name}@{angle:g}deg", measured=Path("(proposed)"),
-                    overrides=[*m.trial.overrides, f"{rig}.angles={p['angles']}",
-                               f"{rig}.tests={p['tests']}"],
-                    stop_time=stop, role="proposed", compare="rest")
+    trial = replace(m.trial, name=f"{m.name}@{label}", measured=Path("(proposed)"),
+                    overrides=[*m.trial.overrides, *adds], stop_time=stop, role="proposed",
+                    compare="rest")
     measured = Measured(trial.measured, t, {c.name: np.zeros(t.size) for c in m.channels},
                         {c.name: c.unit for c in m.channels})
     compare = Comparison({c.name: np.zeros(len(segments)) for c in m.channels},
                          {c.name: np.sqrt(c.sigma ** 2 / n + c.resolution ** 2)
                           for c in m.channels},
                          np.array([t[b - 1] for _, b in segments]), segments)
-    return TrialModel(trial, measured, [replace(c, trial=trial.name) for c in m.channels],
-                      "time", compare, list(m.overrides), stop, list(m.record))
+    return Proposal(trial, measured, [replace(c, trial=trial.name) for c in m.channels],
+                    "time", compare, list(m.overrides), stop, list(m.record), adds=adds)
 
 
 def difference(models: Sequence[TrialModel], a: Sequence[dict[str, np.ndarray]],
@@ -113,3 +135,22 @@ def difference(models: Sequence[TrialModel], a: Sequence[dict[str, np.ndarray]],
     return {"trial": where and where[0], "channel": where and where[1],
             "rms_difference_in_noise": most, "separates": most >= SEPARATES,
             "delta_chi2": chi2[where[0]] if where is not None else 0.0}
+
+
+def gain_trial(models: Sequence[Proposal], before: Sequence[dict[str, np.ndarray]],
+               after: Sequence[dict[str, np.ndarray]]) -> dict[str, Any] | None:
+    """Of the menu, the trial whose prediction the extended model (``after``) moves most
+    from the baseline's (``before``), by Δχ² over its compared values: the holdout that
+    would show the gain. ``shows``: the baseline's expected χ² there (compared values +
+    Δχ², were the extended model right) is beyond the χ² upper ``ALPHA`` quantile, the
+    test a holdout's gain is called informative by."""
+    if not models:
+        return None
+    found = [(difference([m], [b], [a]), m) for m, b, a in zip(models, before, after)]
+    (d, m) = max(found, key=lambda dm: dm[0]["delta_chi2"])
+    n = sum(len(m.compare.s[c.name]) for c in m.channels)
+    return {"trial": m.name, "set": m.adds, "delta_chi2": d["delta_chi2"],
+            "compared_values": n, "channel": d["channel"],
+            "rms_difference_in_noise": d["rms_difference_in_noise"],
+            "shows": bool(n + d["delta_chi2"] > stats.chi2.ppf(1.0 - ALPHA, n)),
+            "menu": {mm.name: dd["delta_chi2"] for dd, mm in found}}

@@ -5,11 +5,12 @@ A case: a candidate drawn from one family of the catalog by the seed, its streng
 uniformly in [0.3, 1] of their range's side (the sign, where the range has two, by the
 seed), hidden in data that the *explicit* knee synthesizes (numerical damping 5 /s, its own
 noise seed) for the laxity study of issue 13: fit at 0, 30 and 60 deg, holdout at 15 and
-45 deg and at 5 deg, where causes at extension show, six tests each, 2 s settle and 1.5 s
-holds; for the families that need the quadriceps loaded, the loaded laxity study (200 N,
-drawers at 30/60/90 deg, holdout 45 deg, the patella's pose among the channels); for
-thigh-calf contact, which acts past ~130 deg, a deep-flexion drawer study (30/90/130/140
-deg, holdout 135 deg), the laxity of a subject whose calf can touch the thigh. The
+45 deg and at 0, 30 and 60 deg under half the loads, where causes at extension show, six
+tests each, 2 s settle and 1.5 s holds; for the families that need the quadriceps loaded,
+the loaded laxity study (200 N, drawers at 30/60/90 deg, holdout 45 deg, the patella's
+pose among the channels); for thigh-calf contact, which acts past ~130 deg, a deep-flexion
+drawer study (30/90/130/140 deg, holdout 135 deg), the laxity of a subject whose calf can
+touch the thigh. The
 diagnosis sees the study without the explicit settings: the shipped quasi-static laxity
 scenario, all candidates.
 
@@ -30,6 +31,9 @@ from typing import Any
 import numpy as np
 import yaml
 
+from orchestrator.separating import LOAD_FACTOR, LOADS
+from units.rig.laxity import LaxityRig
+
 #: families laxity data show, those that need the quadriceps loaded (co-contraction
 #: follows its force, the extensor geometry shows in the patella's pose under it) and the
 #: one that needs deep flexion (appended last: a family's place seeds its draws)
@@ -47,12 +51,16 @@ ISSUE_TRIALS = [
      "set": {"rig.angles": "0,30,60", **RIG}},
     {"name": "holdout", "scenario": "laxity", "stop_time": 36.0, "role": "holdout",
      "channels": CHANNELS, "set": {"rig.angles": "15,45", **RIG}}]
-#: the suite's: its holdout also at 5 deg, because a cause that acts only near extension
-#: (the posterior capsule: taut at 0, slack by 10 deg) shows nothing at 15 and 45 deg, so
-#: its gain there is 0 ± noise whether the cause is right or not (measured, seed 1: PCAPm
-#: origin offset Δχ² 43 at 0 deg, 8.7 at 5 deg, 0.0 at 10, 15 and 45 deg)
-TRIALS = [ISSUE_TRIALS[0], {**ISSUE_TRIALS[1], "stop_time": 54.0,
-                            "set": {"rig.angles": "5,15,45", **RIG}}]
+#: the suite's: the issue's, and a second holdout at the fit's angles under half the loads
+#: (the menu's load trial, ``separating.LOAD_FACTOR``), because a cause that acts only near
+#: extension (the posterior capsule: taut at 0, slack by 10 deg) shows nothing at 15 and
+#: 45 deg, so its gain there is 0 ± noise whether the cause is right or not (measured,
+#: seed 1: a posterior capsule 40 % lost, Δχ² 27 at 5, 15 and 45 deg, 321 at 0, 30 and
+#: 60 deg under half the loads)
+HALF_LOADS = {f"rig.{q.name}": LOAD_FACTOR * q.default for q in LaxityRig.parameters
+              if q.name in LOADS}
+TRIALS = [*ISSUE_TRIALS, {**ISSUE_TRIALS[0], "name": "holdout_loads", "role": "holdout",
+                          "set": {**ISSUE_TRIALS[0]["set"], **HALF_LOADS}}]
 #: the loaded laxity study: 200 N of quadriceps, drawers at 30/60/90 deg (holdout 45 deg)
 QUADRICEPS = {"knee.quadriceps.applied_force": 200.0}
 LOADED_TRIALS = [

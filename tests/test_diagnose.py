@@ -75,6 +75,20 @@ def test_a_torn_acl_is_named_sized_and_gains_on_the_holdout(tmp_path, monkeypatc
     # every evaluation is in the log: a second diagnosis runs nothing
     again = diagnose(load_study(tmp_path / "study.yaml"), tmp_path / "out", workers=0)
     assert again.computed == 0 and again.verdict == doc["verdict"]
+    # without its holdout, the diagnosis names the trial that would show the gain
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    shutil.copy(tmp_path / "out" / "evaluations.h5", alone)
+    (alone / "data").symlink_to(tmp_path / "data")
+    diagnose(load_study(H.write_study(alone, "study.yaml", [FIT], False, CANDIDATES)),
+             alone, workers=0)
+    solo = json.loads((alone / "diagnosis.json").read_text())
+    assert solo["causes"] == doc["causes"] and solo["holdout"] is None
+    proposal = solo["holdout_proposal"]
+    assert proposal["shows"] and proposal["trial"] in proposal["menu"]
+    assert proposal["delta_chi2"] == max(proposal["menu"].values()) > 100.0
+    assert "No trial is held out" in (alone / "diagnosis.md").read_text()
+    assert doc["holdout_proposal"] is None          # its holdout shows the gain
     # a holdout the extended model cannot run: the rest is kept, the holdout says why
     from orchestrator import diagnose as D
     (tmp_path / "out2").mkdir()
@@ -114,7 +128,7 @@ def test_a_weaker_lcl_is_ambiguous_with_its_partial_loss(tmp_path):
     # the same knee on every trial the rig could add: none of the menu separates them
     rival = doc["ambiguous_with"][0]
     menu = doc["separating_trials"][rival]["proposed"]
-    assert len(menu["menu"]) == 9 and not menu["separates"]
+    assert len(menu["menu"]) == 10 and not menu["separates"]
     assert max(menu["menu"].values()) < 0.5
     assert "no trial the rig could add separates it" in (tmp_path / "out" /
                                                           "diagnosis.md").read_text()

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import yaml
 
-from orchestrator.separating import MENU_ANGLES, difference, proposals
+from orchestrator.separating import LOADS, MENU_ANGLES, difference, gain_trial, proposals
 from orchestrator.study import load_study
 from orchestrator.trial_model import trial_model
 from units.rig.laxity import TESTS, LaxityRig, schedule
@@ -42,15 +42,19 @@ def _models(tmp_path, trials):
 def test_the_menu_holds_the_angles_the_study_does_not_with_all_six_tests(tmp_path):
     fit, holdout = _models(tmp_path, [FIT, HOLDOUT])
     menu = proposals([fit, holdout])
-    assert [m.name for m in menu] == [f"fit@{a:g}deg" for a in MENU_ANGLES
-                                      if a not in (15.0, 30.0)]
-    p = {q.name: q.default for q in LaxityRig.parameters}
-    p.update(settle_time=2.0, hold_time=1.5, tests=",".join(TESTS))
+    assert [m.name for m in menu] == [*(f"fit@{a:g}deg" for a in MENU_ANGLES
+                                        if a not in (15.0, 30.0)), "fit@0.5load"]
+    defaults = {q.name: q.default for q in LaxityRig.parameters}
+    # the last: the fit trial's own angle under half its loads
+    assert menu[-1].adds == ["rig.angles=30", f"rig.tests={','.join(TESTS)}",
+                             *(f"rig.{k}={0.5 * defaults[k]:g}" for k in LOADS)]
     for m in menu:
         # the fit trial's other settings (here the quadriceps load) come along
         assert "knee.quadriceps.applied_force=50.0" in m.trial.overrides
-        assert m.trial.overrides[-1] == f"rig.tests={','.join(TESTS)}"
-        p["angles"] = m.trial.overrides[-2].split("=")[1]
+        assert m.trial.overrides[-len(m.adds):] == m.adds
+        assert m.adds[1] == f"rig.tests={','.join(TESTS)}"
+        p = {**defaults, "settle_time": 2.0, "hold_time": 1.5,
+             **{a.split("=")[0][4:]: a.split("=")[1] for a in m.adds}}
         phases = schedule(p)
         assert m.stop_time == pytest.approx(phases[-1].end)
         rests = [ph for ph in phases if ph.kind in ("settle", "hold")]
@@ -89,3 +93,10 @@ def test_the_predicted_difference_is_what_the_two_runs_show(tmp_path):
     assert d["channel"] == max(rms, key=rms.get)
     assert d["rms_difference_in_noise"] == pytest.approx(max(rms.values()))
     assert d["delta_chi2"] == pytest.approx(sum(float(v @ v) for v in z.values()))
+    # as the holdout a diagnosis lacks: the trial, what to add, and that it would show
+    g = gain_trial([proposal], [intact], [deficient])
+    n = sum(v.size for v in z.values())
+    assert g["trial"] == "fit@90deg" and g["set"] == proposal.adds
+    assert g["delta_chi2"] == pytest.approx(d["delta_chi2"]) and g["compared_values"] == n
+    assert g["shows"]
+    assert not gain_trial([proposal], [intact], [intact])["shows"]
