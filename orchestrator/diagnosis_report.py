@@ -20,6 +20,10 @@ if TYPE_CHECKING:
     from .study import Study
 
 
+#: a fitted strength this close to its range's end (a fraction of the range) is at its bound
+AT_BOUND = 1e-3
+
+
 def _separation(entry: dict[str, Any]) -> str:
     """What would tell one ambiguous candidate from the cause, in a sentence."""
     held, menu = entry.get("holdout"), entry.get("proposed")
@@ -53,7 +57,8 @@ def _parameters(fit: "Fit", phi: float) -> dict[str, Any]:
         lo, hi = s.range
         out[s.name] = {"value": value, "unit": s.unit,
                        "ci95": [max(lo, value - half), min(hi, value + half)],
-                       "range": [lo, hi]}
+                       "range": [lo, hi],
+                       "at_bound": bool(min(value - lo, hi - value) <= AT_BOUND * (hi - lo))}
     return out
 
 
@@ -135,6 +140,14 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
         lines.append(f"\nIntervals from the fit's Jacobian, × √{d.phi:.2f} (the residual "
                      "variance factor, at least 1); they do not hold the model's own error "
                      "(its solver's, its geometry's), which can move a value by more.")
+        bound = [f"{c['id']} {k}" for c in doc["causes"] for k, v in c["parameters"].items()
+                 if v["at_bound"]]
+        if bound:
+            lines.append(f"\nAt its range's bound: {', '.join(bound)}. The fit would go "
+                         "further than the candidate allows; it may be taking up a misfit "
+                         "that no candidate of the catalog describes (the model's own error) "
+                         "rather than naming a mechanism, and its interval is cut at the "
+                         "bound.")
         rivals = sorted((f for f in d.fits if f.candidate.id not in
                          {c.candidate.id for c in d.causes}), key=lambda f: f.aic)
         best = min(d.causes, key=lambda f: f.aic)

@@ -254,3 +254,19 @@ def test_the_next_of_the_ranking_are_fitted_while_the_best_leaves_more_than_nois
     assert len(fits) == fitted
     assert [f.candidate.id for f in fits] == [
         s.candidate.id for s in D._diverse(ranked, len(ranked))][:fitted]
+
+
+def test_a_strength_at_its_range_bound_is_flagged():
+    from orchestrator.candidates import knee_candidates
+    from orchestrator.diagnosis_report import _parameters
+    from orchestrator.fitting import Fit
+    from units import registry
+    stiffness = next(c for c in knee_candidates(registry.get("knee").declare())
+                     if c.id == "stiffness:PFL")
+    lo, hi = stiffness.strengths[0].range
+    J = np.array([[2.0], [1.0]])
+    for value, bound in ((hi, True), (hi - 0.01 * (hi - lo), False), (lo, True)):
+        p = _parameters(Fit(stiffness, {"change": value}, 1.0, J), 1.0)["change"]
+        assert p["at_bound"] == bound and p["range"] == [lo, hi]
+        # the interval is cut at the bound, never past it
+        assert lo <= p["ci95"][0] <= value <= p["ci95"][1] <= hi
