@@ -4,6 +4,7 @@ laxity study (fit 0/30/60 deg, holdout 15/45 deg, six tests, every candidate) ta
 
     .venv/bin/python benchmarks/diagnose_suite.py --seeds 0 1 --parallel 2 -o /tmp/suite
     .venv/bin/python benchmarks/diagnose_suite.py --speed --workers 2 -o /tmp/speed
+    .venv/bin/python benchmarks/diagnose_suite.py --speed --scheduler tcp://HOST:8786 -o DIR
 
 Suite: each case (synthesis by the explicit knee, then the diagnosis, in-process) runs in its
 own process, ``--parallel`` at a time; a case's folder keeps its data, diagnosis and
@@ -90,10 +91,14 @@ def speed(args: argparse.Namespace) -> None:
     H.make_data(case, folder, H.ISSUE_TRIALS)
     shutil.rmtree(folder / "out", ignore_errors=True)
     start = time.perf_counter()
-    result = diagnose(load_study(folder / "study.yaml"), folder / "out", workers=args.workers)
+    result = diagnose(load_study(folder / "study.yaml"), folder / "out", workers=args.workers,
+                      scheduler=args.scheduler)
     wall = time.perf_counter() - start
+    where = f"the scheduler at {args.scheduler}" if args.scheduler else \
+        f"{args.workers} local workers"
     print(f"{case.hidden}: {result.verdict}, {result.evaluations} evaluations, "
-          f"{wall:.0f} s with {args.workers} workers")
+          f"{wall:.0f} s with {where}; projected to more workers: "
+          f"benchmarks/diagnose_scaling.py {folder / 'out' / 'diagnosis.json'}")
 
 
 def main() -> None:
@@ -105,6 +110,7 @@ def main() -> None:
     ap.add_argument("--no-clean", action="store_true", help="no case without a cause")
     ap.add_argument("--speed", action="store_true")
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--scheduler", help="a Dask scheduler's address (speed only)")
     args = ap.parse_args()
     args.output.mkdir(parents=True, exist_ok=True)
     speed(args) if args.speed else suite(args)

@@ -112,6 +112,8 @@ class Diagnosis:
     time_limits: dict[str, float | None] = field(default_factory=dict)
     #: a cause found that no holdout trial shows: the trial that would (``gain_trial``)
     holdout_proposal: dict[str, Any] | None = None
+    #: ``Evaluator.batches``
+    batches: list[tuple[float, list[float]]] = field(default_factory=list)
 
 
 class Evaluator:
@@ -124,6 +126,9 @@ class Evaluator:
         self.total = 0
         self.walls: dict[str, float] = {}       # per log key, the evaluation's wall s
         self.failed = self.timed_out = 0
+        #: per batch that ran anything: its wall s and the wall s of each evaluation run
+        #: (what a larger pool would shorten: ``benchmarks/diagnose_scaling.py``)
+        self.batches: list[tuple[float, list[float]]] = []
 
     def expect(self, n: int) -> None:
         self.total += n
@@ -159,7 +164,11 @@ class Evaluator:
         def lost(exc: BaseException) -> tuple:
             return None, f"{type(exc).__name__}: {exc}", math.nan
 
+        start = time.perf_counter()
         self.pool.run([(jobs[i][0], list(jobs[i][1])) for i in todo], done, lost)
+        if todo:
+            self.batches.append((time.perf_counter() - start,
+                                 [self.walls[k] for k in keys]))
         return out
 
     def _count(self, error: str) -> None:
@@ -313,7 +322,7 @@ class Diagnoser:
                          self.ev.failed, self.ev.timed_out,
                          {m.name: m.time_limit for m in [*self.fit_models,
                                                          *self.holdout_models]},
-                         proposal)
+                         proposal, self.ev.batches)
 
     def baselines(self) -> tuple[list[dict[str, np.ndarray]], list[dict[str, np.ndarray]]]:
         """The fit and the holdout trials as the study gives them, in one batch; each

@@ -5,6 +5,7 @@ numbers with)."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Sequence
 
@@ -113,6 +114,9 @@ def as_json(d: "Diagnosis", solver_overrides: Sequence[str]) -> dict[str, Any]:
         "evaluations_timed_out": d.timed_out,
         "evaluation_limit_s": d.time_limits,
         "wall_time_s": d.wall_time_s,
+        "batches": [{"wall_s": w, "evaluation_walls_s": [v if math.isfinite(v) else None
+                                                          for v in e]}
+                    for w, e in d.batches],
         "solver_overrides": list(solver_overrides),
     }
 

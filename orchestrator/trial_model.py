@@ -21,7 +21,9 @@ channels are read at the measured values of that variable (the model's must be m
 """
 from __future__ import annotations
 
+import functools
 import hashlib
+import importlib.metadata
 import json
 import math
 import tempfile
@@ -75,6 +77,23 @@ class Comparison:
     segments: list[tuple[int, int]] | None      # sample ranges of the rest segments
 
 
+@functools.lru_cache(maxsize=None)
+def _file_digest(path: Path, mtime_ns: int) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _digest(path: Path) -> str:
+    return _file_digest(path, path.stat().st_mtime_ns)
+
+
+@functools.lru_cache(maxsize=1)
+def _version() -> str:
+    try:
+        return importlib.metadata.version("kneecosim")
+    except importlib.metadata.PackageNotFoundError:
+        return "unknown"
+
+
 @dataclass
 class TrialModel:
     trial: Trial
@@ -94,8 +113,12 @@ class TrialModel:
         return self.trial.name
 
     def key(self, overrides: Sequence[str]) -> str:
-        """What an evaluation of this trial depends on (its cache key)."""
-        text = json.dumps({"trial": self.trial.name, "scenario": str(self.trial.scenario),
+        """What an evaluation of this trial depends on (its cache key): the scenario file's
+        content, not its path, so a log resumes in another checkout or on a cluster's
+        worker; and the package's version, so a release's changed model is not read from
+        an older log."""
+        text = json.dumps({"trial": self.trial.name, "scenario": _digest(self.trial.scenario),
+                           "version": _version(),
                            "sets": [*self.trial.overrides, *self.overrides, *overrides],
                            "stop": self.stop_time, "record": self.record,
                            "grid": hashlib.sha256(self.grid().tobytes()).hexdigest()})

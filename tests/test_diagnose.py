@@ -89,6 +89,12 @@ def test_a_torn_acl_is_named_sized_and_gains_on_the_holdout(tmp_path, monkeypatc
     assert proposal["delta_chi2"] == max(proposal["menu"].values()) > 100.0
     assert "No trial is held out" in (alone / "diagnosis.md").read_text()
     assert doc["holdout_proposal"] is None          # its holdout shows the gain
+    # the batches a larger pool would shorten (benchmarks/diagnose_scaling.py): every
+    # evaluation run is in one; in-process, a batch takes its evaluations' sum
+    assert sum(len(b["evaluation_walls_s"]) for b in doc["batches"]) == \
+        doc["evaluations_computed"]
+    assert all(sum(b["evaluation_walls_s"]) <= b["wall_s"] for b in doc["batches"])
+    assert sum(b["wall_s"] for b in doc["batches"]) <= doc["wall_time_s"]
     # a holdout the extended model cannot run: the rest is kept, the holdout says why
     from orchestrator import diagnose as D
     (tmp_path / "out2").mkdir()
@@ -270,3 +276,27 @@ def test_a_strength_at_its_range_bound_is_flagged():
         assert p["at_bound"] == bound and p["range"] == [lo, hi]
         # the interval is cut at the bound, never past it
         assert lo <= p["ci95"][0] <= value <= p["ci95"][1] <= hi
+
+
+def test_an_evaluation_key_follows_the_scenario_content_not_its_path(tmp_path):
+    from orchestrator.scenario import SCENARIOS_DIR
+    shipped = SCENARIOS_DIR / "laxity.yaml"
+    keys = []
+    for where, extra in (("a", ""), ("b", ""), ("c", "\n# changed\n")):
+        folder = tmp_path / where
+        folder.mkdir()
+        (folder / "laxity.yaml").write_text(shipped.read_text() + extra)
+        with h5py.File(folder / "m.h5", "w") as f:
+            f["time"] = np.linspace(0.0, 8.0, 801)
+            f["time"].attrs["unit"] = "s"
+            f["knee/tf.anterior"] = np.zeros(801)
+            f["knee/tf.anterior"].attrs["unit"] = "m"
+        (folder / "study.yaml").write_text(yaml.safe_dump({"kneecosim_study": 1, "trials": [
+            {**FIT, "scenario": "laxity.yaml", "measured": "m.h5",
+             "channels": ["knee.tf.anterior"]}]}))
+        model = trial_model(load_study(folder / "study.yaml").trials[0],
+                            ["knee.solver=quasi_static"])
+        keys.append(model.key(["knee.condition=acl_deficient"]))
+    # a log moved with its study (another checkout, a cluster's worker) still answers;
+    # a changed scenario does not
+    assert keys[0] == keys[1] != keys[2]
