@@ -19,11 +19,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 from units import registry
 from units.contract import Declaration
 from units.errors import InputError
+
+if TYPE_CHECKING:
+    from .study import Study
 
 #: the knee's ligaments as a clinician names them (a loss removes all their bundles)
 LIGAMENTS = {
@@ -293,7 +296,7 @@ def select(candidates: Sequence[Candidate], wanted: str | Sequence[str]) -> list
     return [c for c in candidates if c.id in wanted or c.family in wanted]
 
 
-def study_catalog(study: Any) -> tuple[list[str], list[Candidate]]:
+def study_catalog(study: Study) -> tuple[list[str], list[Candidate]]:
     """The knee instances of a study's first trial and the catalog of the first (its model
     and ligament set): what a study's candidates are drawn from."""
     from .scenario import load_scenario

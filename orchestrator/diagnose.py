@@ -316,13 +316,15 @@ class Diagnoser:
         proposal = None
         if verdict == "cause_found" and not (holdout and holdout["informative"]):
             proposal = self.propose_holdout(causes)
-        return Diagnosis(verdict, causes, ambiguous, scores, fits, chi0, P.n, fit_report,
-                         holdout, separating, self.ev.done, self.ev.computed,
-                         time.perf_counter() - start, phi, before_runs, after_runs,
-                         self.ev.failed, self.ev.timed_out,
-                         {m.name: m.time_limit for m in [*self.fit_models,
+        return Diagnosis(
+            verdict=verdict, causes=causes, ambiguous_with=ambiguous, scores=scores, fits=fits,
+            baseline_chi2=chi0, n=P.n, fit_residuals=fit_report, holdout=holdout,
+            separating=separating, evaluations=self.ev.done, computed=self.ev.computed,
+            wall_time_s=time.perf_counter() - start, phi=phi, before=before_runs,
+            after=after_runs, failed=self.ev.failed, timed_out=self.ev.timed_out,
+            time_limits={m.name: m.time_limit for m in [*self.fit_models,
                                                          *self.holdout_models]},
-                         proposal, self.ev.batches)
+            holdout_proposal=proposal, batches=self.ev.batches)
 
     def baselines(self) -> tuple[list[dict[str, np.ndarray]], list[dict[str, np.ndarray]]]:
         """The fit and the holdout trials as the study gives them, in one batch; each
