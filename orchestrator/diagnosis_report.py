@@ -63,7 +63,7 @@ def _parameters(fit: "Fit", phi: float) -> dict[str, Any]:
     return out
 
 
-def _proposal(p: dict[str, Any], none_held: bool) -> str:
+def _proposed_holdout(p: dict[str, Any], none_held: bool) -> str:
     """The held-out trial that would show the gain, for a person."""
     first = ("No trial is held out, so the gain is not measured. " if none_held
              else "")
@@ -191,7 +191,7 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
                       "not show the misfit, so their gain cannot confirm the cause; hold out "
                       "a trial that loads what the cause changes."]
     if d.holdout_proposal is not None:
-        lines += ["", _proposal(d.holdout_proposal, d.holdout is None)]
+        lines += ["", _proposed_holdout(d.holdout_proposal, d.holdout is None)]
     lines += ["", f"{d.evaluations} model evaluations ({d.computed} run, the rest from the "
               f"log), {d.wall_time_s:.0f} s."
               + (f" {d.failed} of them failed (a rejected step or candidate)"

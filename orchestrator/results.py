@@ -29,14 +29,15 @@ from units.errors import InputError
 _PACKAGES = ("kneecosim", "numpy", "scipy", "fmpy", "pythonfmu", "h5py")
 
 
+def package_version(name: str) -> str:
+    try:
+        return importlib.metadata.version(name)
+    except importlib.metadata.PackageNotFoundError:
+        return "not installed"
+
+
 def package_versions() -> dict[str, str]:
-    versions = {}
-    for name in _PACKAGES:
-        try:
-            versions[name] = importlib.metadata.version(name)
-        except importlib.metadata.PackageNotFoundError:
-            versions[name] = "not installed"
-    return versions
+    return {name: package_version(name) for name in _PACKAGES}
 
 
 def git_revision(where: Path | None = None) -> str:

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-import importlib.metadata
 import json
 import math
 import tempfile
@@ -39,6 +38,7 @@ from units.errors import InputError
 from units.quantities import conversion, lookup
 
 from .measured import Measured, read_measured
+from .results import package_version
 from .scenario import Scenario, load_scenario
 from .study import Trial
 from .wall_limit import WallClockLimit
@@ -77,6 +77,10 @@ class Comparison:
     segments: list[tuple[int, int]] | None      # sample ranges of the rest segments
 
 
+#: in every log key: a release's changed model is not read from an older release's log
+_VERSION = package_version("kneecosim")
+
+
 @functools.lru_cache(maxsize=None)
 def _file_digest(path: Path, mtime_ns: int) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
@@ -84,14 +88,6 @@ def _file_digest(path: Path, mtime_ns: int) -> str:
 
 def _digest(path: Path) -> str:
     return _file_digest(path, path.stat().st_mtime_ns)
-
-
-@functools.lru_cache(maxsize=1)
-def _version() -> str:
-    try:
-        return importlib.metadata.version("kneecosim")
-    except importlib.metadata.PackageNotFoundError:
-        return "unknown"
 
 
 @dataclass
@@ -118,7 +114,7 @@ class TrialModel:
         worker; and the package's version, so a release's changed model is not read from
         an older log."""
         text = json.dumps({"trial": self.trial.name, "scenario": _digest(self.trial.scenario),
-                           "version": _version(),
+                           "version": _VERSION,
                            "sets": [*self.trial.overrides, *self.overrides, *overrides],
                            "stop": self.stop_time, "record": self.record,
                            "grid": hashlib.sha256(self.grid().tobytes()).hexdigest()})
