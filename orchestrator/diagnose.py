@@ -62,7 +62,15 @@ from scipy import stats
 from units.errors import InputError
 
 from .candidates import Candidate, instance_todays, select, study_catalog, switch_on
-from .diagnosis_statistics import ALPHA, Score, channel_report, collinearity, gain, score_test
+from .diagnosis_statistics import (
+    ALPHA,
+    Score,
+    beyond_noise,
+    channel_report,
+    collinearity,
+    gain,
+    score_test,
+)
 from .fitting import Fit, Problem, fit
 from .pool import make_pool
 from .scenario import load_scenario
@@ -364,7 +372,7 @@ class Diagnoser:
     def _within_noise(self, chi2: float, k: int) -> bool:
         """χ² of the fit trials with k strengths fitted is not beyond the χ²(N − k) upper
         ``ALPHA`` quantile."""
-        return chi2 <= stats.chi2.ppf(1.0 - ALPHA, max(1, self.problem.n - k))
+        return not beyond_noise(chi2, self.problem.n - k)
 
     def _fit_runs(self, settings: list) -> list:
         return self.runs(self.fit_models, settings)

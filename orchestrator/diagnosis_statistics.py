@@ -31,6 +31,11 @@ class Score:
     collinearity: float = math.nan
 
 
+def beyond_noise(chi2: float, n: int) -> bool:
+    """χ² over n degrees of freedom beyond the χ²(n) upper ``ALPHA`` quantile (a plain bool:
+    it goes into diagnosis.json)."""
+    return bool(chi2 > stats.chi2.ppf(1.0 - ALPHA, max(1, n)))
+
 
 def score_test(c: Candidate, G: np.ndarray, r: np.ndarray, n: int) -> Score:
     coef, *_ = np.linalg.lstsq(G, r, rcond=None)
@@ -94,6 +99,6 @@ def gain(models: Sequence[TrialModel], before: Sequence[dict], after: Sequence[d
     boot = 1.0 - np.sqrt(np.mean(a[idx] ** 2, axis=1)) / np.sqrt(np.mean(b[idx] ** 2, axis=1))
     lo, hi = np.percentile(boot, [2.5, 97.5])
     # a holdout whose baseline is already within noise cannot show a gain: said, not hidden
-    informative = bool(float(b @ b) > stats.chi2.ppf(1.0 - ALPHA, b.size))
+    informative = beyond_noise(float(b @ b), b.size)
     return {"gain": float(gain), "gain_ci95": [float(lo), float(hi)],
             "informative": informative}

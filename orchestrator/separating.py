@@ -29,11 +29,10 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
-from scipy import stats
 
 from units.rig.laxity import TESTS, LaxityRig, schedule
 
-from .diagnosis_statistics import ALPHA
+from .diagnosis_statistics import beyond_noise
 from .measured import Measured
 from .scenario import load_scenario
 from .trial_model import Comparison, TrialModel
@@ -152,5 +151,5 @@ def gain_trial(models: Sequence[Proposal], before: Sequence[dict[str, np.ndarray
     return {"trial": m.name, "set": m.adds, "delta_chi2": d["delta_chi2"],
             "compared_values": n, "channel": d["channel"],
             "rms_difference_in_noise": d["rms_difference_in_noise"],
-            "shows": bool(n + d["delta_chi2"] > stats.chi2.ppf(1.0 - ALPHA, n)),
+            "shows": beyond_noise(n + d["delta_chi2"], n),
             "menu": {mm.name: dd["delta_chi2"] for dd, mm in found}}

@@ -300,3 +300,16 @@ def test_an_evaluation_key_follows_the_scenario_content_not_its_path(tmp_path):
     # a log moved with its study (another checkout, a cluster's worker) still answers;
     # a changed scenario does not
     assert keys[0] == keys[1] != keys[2]
+
+
+def test_beyond_noise_flags_the_alpha_share_of_pure_noise_and_is_json_plain():
+    import json
+
+    from orchestrator.diagnosis_statistics import ALPHA, beyond_noise
+    rng = np.random.default_rng(7)
+    n = 40
+    chi2 = (rng.standard_normal((4000, n)) ** 2).sum(axis=1)
+    share = np.mean([beyond_noise(c, n) for c in chi2])
+    assert share == pytest.approx(ALPHA, abs=4 * np.sqrt(ALPHA * (1 - ALPHA) / chi2.size))
+    assert beyond_noise(np.float64(4.0 * n), n) is True     # what diagnosis.json gets
+    json.dumps({"shows": beyond_noise(np.float64(n), n)})
