@@ -43,12 +43,14 @@ def one(seed: int, family: str, root: str) -> dict:
     try:
         doc = H.run(case, folder, workers=0)
     except H.SynthesisFailed as exc:      # the explicit knee cannot make these data
-        return {"case": f"{family}-{seed}", "hidden": case.hidden, "verdict": "no data",
+        return {"case": f"{family}-{seed}", "hidden": case.hidden,
+                "nuisance": dict(case.nuisance), "verdict": "no data",
                 "causes": [], "ambiguous_with": [], "right": None, "signal": float("nan"),
                 "gain_ci95": None, "informative": None, "error": str(exc),
                 "wall_s": time.perf_counter() - start, "diagnosis_s": 0.0, "evaluations": 0}
     signal = H.signal(case, folder)
-    return {"case": f"{family}-{seed}", "hidden": case.hidden, "verdict": doc["verdict"],
+    return {"case": f"{family}-{seed}", "hidden": case.hidden,
+            "nuisance": dict(case.nuisance), "verdict": doc["verdict"],
             "causes": [c["id"] for c in doc["causes"]], "ambiguous_with": doc["ambiguous_with"],
             "right": H.judge(case, doc, signal >= H.DETECTABLE), "signal": signal,
             "gain_ci95": doc["holdout"] and doc["holdout"]["gain_ci95"],

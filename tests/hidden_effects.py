@@ -3,14 +3,14 @@
 
 A case: a candidate drawn from one family of the catalog by the seed, its strengths drawn
 uniformly in [0.3, 1] of their range's side (the sign, where the range has two, by the
-seed), hidden in data that the *explicit* knee synthesizes (numerical damping 5 /s, its own
-noise seed) for the laxity study of issue 13: fit at 0, 30 and 60 deg, holdout at 15 and
-45 deg and at 0, 30 and 60 deg under half the loads, where causes at extension show, six
-tests each, 2 s settle and 1.5 s holds; for the families that need the quadriceps loaded,
-the loaded laxity study (200 N, drawers at 30/60/90 deg, holdout 45 deg, the patella's
-pose among the channels); for thigh-calf contact, which acts past ~130 deg, a deep-flexion
-drawer study (30/90/130/140 deg, holdout 135 deg), the laxity of a subject whose calf can
-touch the thigh. The
+seed), hidden in data that the *explicit* knee synthesizes (its own noise seed, and
+nuisance settings the seed draws: ``NUISANCE``) for the laxity study of issue 13: fit at 0,
+30 and 60 deg, holdout at 15 and 45 deg and at 0, 30 and 60 deg under half the loads, where
+causes at extension show, six tests each, 2 s settle and 1.5 s holds; for the families that
+need the quadriceps loaded, the loaded laxity study (200 N, drawers at 30/60/90 deg,
+holdout 45 deg, the patella's pose among the channels); for thigh-calf contact, which acts
+past ~130 deg, a deep-flexion drawer study (30/90/130/140 deg, holdout 135 deg), the laxity
+of a subject whose calf can touch the thigh. The
 diagnosis sees the study without the explicit settings: the shipped quasi-static laxity
 scenario, all candidates.
 
@@ -43,6 +43,13 @@ LOADED = ("cocontraction", "extensor")
 DEEP = ("thigh_calf_contact",)
 RIG = {"rig.settle_time": 2.0, "rig.hold_time": 1.5}
 EXPLICIT = {"knee.solver": "explicit", "knee.numerical_damping": 5}
+#: the seeded cases' data are made with these drawn (uniform, by the case's seed, a stream
+#: apart from its cause's) instead of fixed, so that no two cases' twins part from the
+#: diagnosis's model alike: the explicit scheme's damping and mass scaling, ±20 % about
+#: EXPLICIT's 5 /s and the scenario's 10 (how near rest a hold ends), and the cartilage's
+#: friction, Ali2017's 0.01 halved to doubled; none is a candidate of the catalog
+NUISANCE = {"knee.numerical_damping": (4.0, 6.0), "knee.mass_scaling": (8.0, 12.0),
+            "knee.friction": (0.005, 0.02)}
 CHANNELS = ["knee.tf.anterior", "knee.tf.internal", "knee.tf.varus"]
 PATELLA = ["knee.pf.flexion", "knee.pf.tilt", "knee.pf.lateral"]
 #: the issue's laxity study (its speed figure is measured on it)
@@ -91,15 +98,21 @@ class Case:
     family: str                 # "clean" for none
     hidden: str                 # as --hidden
     id: str
+    #: the data's nuisance settings (``NUISANCE``), as (--set name, value)
+    nuisance: tuple[tuple[str, float], ...] = ()
 
 
 def draw(seed: int, family: str) -> Case:
     """The case of ``family`` (or "clean") for ``seed``."""
+    place = len(FAMILIES) if family == "clean" else FAMILIES.index(family)
+    nuisance_rng = np.random.default_rng([seed, place, 1])
+    nuisance = tuple((k, float(f"{nuisance_rng.uniform(lo, hi):.4g}"))
+                     for k, (lo, hi) in NUISANCE.items())
     if family == "clean":
-        return Case(seed, "clean", CLEAN, "")
+        return Case(seed, "clean", CLEAN, "", nuisance)
     from orchestrator.candidates import knee_candidates
     from units import registry
-    rng = np.random.default_rng([seed, FAMILIES.index(family)])
+    rng = np.random.default_rng([seed, place])
     pool = [c for c in knee_candidates(registry.get("knee").declare()) if c.family == family]
     c = pool[int(rng.integers(len(pool)))]
     values = []
@@ -107,7 +120,7 @@ def draw(seed: int, family: str) -> Case:
         lo, hi = s.range
         side = hi if (lo == 0.0 or (hi > 0.0 and rng.random() < 0.5)) else lo
         values.append(f"{s.name}={side * rng.uniform(0.3, 1.0):.6g}")
-    return Case(seed, family, f"{c.id}:{','.join(values)}", c.id)
+    return Case(seed, family, f"{c.id}:{','.join(values)}", c.id, nuisance)
 
 
 def trials_of(family: str) -> list[dict]:
@@ -117,14 +130,15 @@ def trials_of(family: str) -> list[dict]:
 
 
 def write_study(folder: Path, name: str, trials: list[dict], explicit: bool,
-                candidates: Any = "all") -> Path:
-    """A study of ``trials``: for the data (``explicit``, the explicit knee, measured files
-    beside it) or for the diagnosis (the trials as given, measured files in data/)."""
+                candidates: Any = "all", nuisance: dict[str, float] | None = None) -> Path:
+    """A study of ``trials``: for the data (``explicit``, the explicit knee under
+    ``nuisance`` settings, measured files beside it) or for the diagnosis (the trials as
+    given, measured files in data/)."""
     docs = []
     for t in trials:
         doc = {**t, "measured": f"{t['name']}.h5" if explicit else f"data/{t['name']}.h5"}
         if explicit:
-            doc["set"] = {**t["set"], **EXPLICIT}
+            doc["set"] = {**t["set"], **EXPLICIT, **(nuisance or {})}
         docs.append(doc)
     path = folder / name
     path.write_text(yaml.safe_dump({"kneecosim_study": 1, "trials": docs,
@@ -147,7 +161,8 @@ def make_data(case: Case, folder: Path, trials: list[dict] | None = None) -> lis
     trials = trials or trials_of(case.family)
     if not (folder / "data" / "truth.json").is_file():
         try:
-            synthesize(load_study(write_study(folder, "synth.yaml", trials, True)),
+            synthesize(load_study(write_study(folder, "synth.yaml", trials, True,
+                                              nuisance=dict(case.nuisance))),
                        case.hidden, [], 1000 + case.seed, folder / "data")
         except Exception as exc:
             raise SynthesisFailed(f"{case.hidden}: {type(exc).__name__}: {exc}") from None
@@ -163,7 +178,8 @@ def run(case: Case, folder: Path, workers: int = 0) -> dict[str, Any]:
     make_data(case, folder)
     diagnose(load_study(folder / "study.yaml"), folder / "out", workers=workers)
     doc = json.loads((folder / "out" / "diagnosis.json").read_text())
-    doc["case"] = {"seed": case.seed, "family": case.family, "hidden": case.hidden}
+    doc["case"] = {"seed": case.seed, "family": case.family, "hidden": case.hidden,
+                   "nuisance": dict(case.nuisance)}
     return doc
 
 

@@ -313,3 +313,20 @@ def test_beyond_noise_flags_the_alpha_share_of_pure_noise_and_is_json_plain():
     assert share == pytest.approx(ALPHA, abs=4 * np.sqrt(ALPHA * (1 - ALPHA) / chi2.size))
     assert beyond_noise(np.float64(4.0 * n), n) is True     # what diagnosis.json gets
     json.dumps({"shows": beyond_noise(np.float64(n), n)})
+
+
+def test_the_seeded_cases_data_are_made_under_drawn_nuisance_settings(tmp_path, monkeypatch):
+    cases = [H.draw(seed, f) for seed in range(3) for f in (*H.FAMILIES, "clean")]
+    for case in cases:
+        assert [k for k, _ in case.nuisance] == list(H.NUISANCE)
+        assert all(H.NUISANCE[k][0] <= v <= H.NUISANCE[k][1] for k, v in case.nuisance)
+    assert len({c.nuisance for c in cases}) == len(cases)
+    monkeypatch.setattr(H, "NUISANCE", {})       # a stream apart: the causes drawn alike
+    assert [H.draw(c.seed, c.family).hidden for c in cases] == [c.hidden for c in cases]
+    study = yaml.safe_load(H.write_study(tmp_path, "synth.yaml", H.TRIALS, True,
+                                         nuisance=dict(cases[0].nuisance)).read_text())
+    for trial in study["trials"]:
+        assert trial["set"].items() >= {**H.EXPLICIT, **dict(cases[0].nuisance)}.items()
+    diagnosed = yaml.safe_load(H.write_study(tmp_path, "study.yaml", H.TRIALS, False)
+                               .read_text())
+    assert not any(k in t["set"] for t in diagnosed["trials"] for k in H.NUISANCE)
