@@ -448,10 +448,9 @@ class Diagnoser:
                 lr < stats.chi2.ppf(1.0 - ALPHA, s.G.shape[1]):
             return None
         # the joint fit's values and Jacobian: both candidates'
-        best.values = joint.values[best.candidate.id]
+        best.values = joint.values_by_id[best.candidate.id]
         best.jacobian, best.column = joint.jacobian, 0
-        return Fit(s.candidate, joint.values[s.candidate.id], joint.chi2, joint.jacobian,
-                   joint.residual, joint.evaluations, column=best.k)
+        return joint
 
     def propose_holdout(self, causes: Sequence[Fit]) -> dict[str, Any] | None:
         """The trial of the menu (``separating.proposals``) that would show the gain of a

@@ -5,7 +5,7 @@ differences run as batches through the diagnosis's evaluator.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
@@ -32,6 +32,8 @@ class Fit:
     evaluations: int = 0
     #: this candidate's first column in ``jacobian`` (a joint fit holds both causes')
     column: int = 0
+    #: every candidate's values in the fit that gave this one, by id (a joint fit: both)
+    values_by_id: dict[str, dict[str, float]] = field(default_factory=dict)
 
     @property
     def k(self) -> int:
@@ -40,7 +42,6 @@ class Fit:
     @property
     def aic(self) -> float:
         return self.chi2 + 2.0 * self.k
-
 
     def covariance(self, phi: float = 1.0) -> np.ndarray | None:
         """The strengths' covariance from the Gauss-Newton Jacobian (of the joint fit, if
@@ -161,10 +162,13 @@ def fit(groups: Sequence[Sequence[Score]], r0: np.ndarray, problem: Problem,
         values: dict[str, dict[str, float]] = {}
         for (c, st), v in zip(s["names"], x):
             values.setdefault(c.id, {})[st.name] = float(v)
-        cand = group[0].candidate if len(group) == 1 else group[1].candidate
-        fits.append(Fit(cand, values[cand.id] if len(group) == 1 else values,
-                        s["chi2"], s["J"], s["res"], sum(p["evals"] for p in pair)))
+        cand = group[-1].candidate       # a joint fit: the cause it adds to the first
+        k = len(cand.strengths)
+        fits.append(Fit(cand, values[cand.id], s["chi2"], s["J"], s["res"],
+                        sum(p["evals"] for p in pair), column=len(x) - k,
+                        values_by_id=values))
     return fits
+
 
 def _step(s: dict) -> np.ndarray:
     """The next point: a Levenberg-Marquardt step from the last accepted one, within
@@ -173,10 +177,12 @@ def _step(s: dict) -> np.ndarray:
     step = np.linalg.solve(A + s["lam"] * np.diag(np.diag(A) + 1e-12), J.T @ s["res"])
     return np.clip(s["prev"] + step, s["lo"], s["hi"])
 
+
 def _h(s: dict, j: int) -> float:
     width = s["hi"][j] - s["lo"][j]
     h = FD_STEP * width
     return -h if s["x"][j] + h > s["hi"][j] else h
+
 
 def _setting(names: Sequence[tuple[Candidate, Any]], x: np.ndarray
              ) -> list[tuple[Candidate, dict]]:

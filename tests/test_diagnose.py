@@ -330,3 +330,80 @@ def test_the_seeded_cases_data_are_made_under_drawn_nuisance_settings(tmp_path, 
     diagnosed = yaml.safe_load(H.write_study(tmp_path, "study.yaml", H.TRIALS, False)
                                .read_text())
     assert not any(k in t["set"] for t in diagnosed["trials"] for k in H.NUISANCE)
+
+
+
+def _analytic(slope: float):
+    """y = amplitude·exp(−rate·t) + slope·t at σ = 0.01, two causes of it (the rate has no
+    signature at zero amplitude) and a third that is not: the pieces a fit takes."""
+    from types import SimpleNamespace as NS
+
+    from orchestrator.diagnosis_statistics import Score
+    t = np.linspace(0.0, 1.0, 40)
+    sigma = 0.01
+    decay = NS(id="decay", strengths=[NS(name="amplitude", range=(0.0, 2.0)),
+                                      NS(name="rate", range=(0.0, 5.0))])
+    line = NS(id="line", strengths=[NS(name="slope", range=(-1.0, 1.0))])
+    wave = NS(id="wave", strengths=[NS(name="size", range=(-1.0, 1.0))])
+
+    def model(setting):
+        v = {c.id: values for c, values in setting}
+        return (v.get("decay", {}).get("amplitude", 0.0)
+                * np.exp(-v.get("decay", {}).get("rate", 0.0) * t)
+                + v.get("line", {}).get("slope", 0.0) * t
+                + v.get("wave", {}).get("size", 0.0) * np.sin(6 * np.pi * t))
+
+    truth = {"amplitude": 0.8, "rate": 2.0, "slope": slope}
+    y = model([(decay, {"amplitude": 0.8, "rate": 2.0}), (line, {"slope": slope})])
+    problem = NS(n=t.size, s=np.full(t.size, sigma), vector=lambda runs: runs[0],
+                 residual=lambda runs: (y - runs[0]) / sigma)
+    scores = [Score(decay, np.column_stack([np.ones_like(t), 0 * t]) / sigma),
+              Score(line, t[:, None] / sigma),
+              Score(wave, np.sin(6 * np.pi * t)[:, None] / sigma)]
+    calls = []
+
+    def run(settings):
+        calls.append(len(settings))
+        return [[model(s)] for s in settings]
+    return NS(t=t, sigma=sigma, decay=decay, line=line, truth=truth, problem=problem,
+              r0=y / sigma, scores=scores, run=run, calls=calls)
+
+
+def test_the_fit_recovers_an_analytic_model_alone_and_jointly_with_a_second_cause():
+    from orchestrator.fitting import fit
+    a = _analytic(slope=-0.3)
+    alone, joint = fit([a.scores[:1], a.scores[:2]], a.r0, a.problem, a.run)
+    # both groups' points and columns ran in one batch an iteration: (3 + 4) × 2 starts
+    assert a.calls[0] == 14
+    assert alone.candidate is a.decay and alone.column == 0
+    assert alone.values_by_id == {"decay": alone.values}
+    assert joint.candidate is a.line and joint.column == 2
+    assert joint.values_by_id["line"] == joint.values
+    assert {**joint.values_by_id["decay"], **joint.values} == pytest.approx(a.truth, rel=1e-3)
+    assert joint.chi2 < 1e-3 * a.t.size < alone.chi2
+    # the slope's interval from the joint Jacobian: that of the linearized model at truth
+    t, A, k = a.t, a.truth["amplitude"], a.truth["rate"]
+    J = np.column_stack([np.exp(-k * t), -A * t * np.exp(-k * t), t]) / a.sigma
+    assert np.sqrt(joint.covariance()[0, 0]) == pytest.approx(
+        np.sqrt(np.linalg.inv(J.T @ J)[2, 2]), rel=0.02)
+
+
+@pytest.mark.parametrize("slope", [-0.3, 0.0])
+def test_a_second_cause_is_added_only_when_what_the_first_leaves_holds_it(monkeypatch, slope):
+    from orchestrator import diagnose as D
+    from orchestrator.fitting import fit
+    a = _analytic(slope)
+    best = fit([a.scores[:1]], a.r0, a.problem, a.run)[0]
+    diagnoser = D.Diagnoser.__new__(D.Diagnoser)
+    diagnoser.problem = a.problem
+    diagnoser._by_id = {s.candidate.id: s for s in a.scores}
+    monkeypatch.setattr(D.Diagnoser, "_fit_runs", lambda self, settings: a.run(settings))
+    alone = dict(best.values)
+    second = diagnoser.second_cause(best, a.scores, a.r0)
+    if slope == 0.0:       # the decay alone fits: nothing to add, the first left as it was
+        assert second is None and best.values == alone
+        return
+    assert second.candidate is a.line                      # not the wave
+    assert second.values["slope"] == pytest.approx(slope, rel=1e-3)
+    assert best.values == pytest.approx({"amplitude": 0.8, "rate": 2.0}, rel=1e-3)
+    assert best.jacobian is second.jacobian and best.column == 0
