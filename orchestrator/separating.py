@@ -70,7 +70,8 @@ def _angles(p: dict[str, Any]) -> set[float]:
 
 def proposals(models: Sequence[TrialModel]) -> list[TrialModel]:
     """The menu: the six tests of the first fit trial with a laxity rig (under its other
-    settings) at each angle of ``MENU_ANGLES`` that no trial of ``models`` holds."""
+    settings) at each angle of ``MENU_ANGLES`` that no trial of ``models`` holds, and at
+    its own angles under ``LOAD_FACTOR`` of its loads unless a trial holds those."""
     rigs = {m.name: _rig(m) for m in models}
     held = set().union(*(_angles(r[1]) for r in rigs.values() if r is not None))
     first = next((m for m in models if m.trial.role == "fit" and rigs[m.name] is not None),
@@ -82,8 +83,17 @@ def proposals(models: Sequence[TrialModel]) -> list[TrialModel]:
     menu = [_proposal(first, rig, p, f"{angle:g}deg", {"angles": f"{angle:g}", "tests": tests})
             for angle in MENU_ANGLES if angle not in held]
     loads = {k: f"{LOAD_FACTOR * float(p[k]):g}" for k in LOADS}
-    return menu + [_proposal(first, rig, p, f"{LOAD_FACTOR:g}load",
-                             {"angles": p["angles"], "tests": tests, **loads})]
+    lighter = {**p, **loads}
+    if not any(_holds(r[1], lighter) for r in rigs.values() if r is not None):
+        menu.append(_proposal(first, rig, p, f"{LOAD_FACTOR:g}load",
+                              {"angles": p["angles"], "tests": tests, **loads}))
+    return menu
+
+
+def _holds(p: dict[str, Any], wanted: dict[str, Any]) -> bool:
+    """A trial's rig settings ``p`` hold every angle of ``wanted`` under its loads."""
+    return _angles(p) >= _angles(wanted) and all(
+        math.isclose(float(p[k]), float(wanted[k]), rel_tol=1e-9) for k in LOADS)
 
 
 def _proposal(m: TrialModel, rig: str, p: dict[str, Any], label: str, changes: dict[str, str]

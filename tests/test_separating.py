@@ -71,6 +71,19 @@ def test_the_menu_holds_the_angles_the_study_does_not_with_all_six_tests(tmp_pat
                                                                       cf.resolution))
 
 
+def test_the_menu_leaves_out_the_lighter_loads_a_trial_of_the_study_holds(tmp_path):
+    half = {f"rig.{k}": 0.5 * q.default for q in LaxityRig.parameters for k in LOADS
+            if q.name == k}
+    lighter = {**HOLDOUT, "name": "lighter",
+               "set": {**FIT["set"], "rig.angles": "30,45", **half}}
+    other = {**lighter, "name": "other", "set": {**lighter["set"], "rig.angles": "45"}}
+    fit, held = _models(tmp_path, [FIT, lighter])
+    assert [m.name for m in proposals([fit, held])] == [
+        f"fit@{a:g}deg" for a in MENU_ANGLES if a not in (30.0, 45.0)]
+    fit, elsewhere = _models(tmp_path, [FIT, other])       # its angles are not the fit's
+    assert proposals([fit, elsewhere])[-1].name == "fit@0.5load"
+
+
 def test_a_menu_needs_a_laxity_rig(tmp_path):
     flexion, = _models(tmp_path, [{**FIT, "scenario": "passive_flexion", "set": {}}])
     assert proposals([flexion]) == []
