@@ -35,16 +35,19 @@ The method, in the order it runs (every model evaluation through the log and the
 4. **Ambiguity.** A candidate whose fit explains the data as well as the best (Δχ², over the
    residual variance factor, below the χ²(1) 95 % quantile) makes the verdict ``ambiguous``:
    no guess between them; the report names the held-out trial whose predictions of the two
-   differ most, and the trial of a menu the study's rig could run that would separate them
-   (``separating``). Each candidate's collinearity index with the first cause (Brun et al. 2001,
-   of their signatures at zero) is in the ranking: a high index with a clearly worse fit
-   means the data separate them only through the model's nonlinearity.
+   differ most, and the trial of a menu the study's rig could run, or the channel its trials
+   could measure, that would separate them (``separating``). Each candidate's collinearity
+   index with the first cause (Brun et al. 2001, of their signatures at zero) is in the
+   ranking: a high index with a clearly worse fit means the data separate them only through
+   the model's nonlinearity.
 5. **Gain** on the holdout trials only: 1 − RMS_after/RMS_before of their normalized residual,
    with a bootstrap 95 % interval over their compared values. A cause found that no holdout
    trial shows (none held out, or their baseline within noise, so a gain could not confirm
-   it): the trial of the menu where the extended model moves the prediction most is named
-   (``separating.gain_trial``): measured, seed 1, a posterior capsule 40 % lost shows
-   Δχ² 27 at 5, 15 and 45 deg and 321 at the fit's 0, 30 and 60 deg under half the loads.
+   it): the trial or channels of the menu where the extended model moves the prediction
+   most are named (``separating.gain_trial``): measured, seed 1, a posterior capsule 40 %
+   lost shows Δχ² 27 at 5, 15 and 45 deg and 321 at the fit's 0, 30 and 60 deg under half
+   the loads; seed 3's MPFL strain shows in no TF channel of any laxity trial, and in the
+   patella's pose of the fit trial itself.
 ``unexplained``: the residual is beyond noise and no candidate is significant, or the best
 fit removes less than ``EXPLAINED`` of the excess χ².
 """
@@ -74,7 +77,7 @@ from .diagnosis_statistics import (
 from .fitting import Fit, Problem, fit
 from .pool import make_pool
 from .scenario import load_scenario
-from .separating import difference, gain_trial, proposals
+from .separating import difference, gain_trial, menu, telling
 from .study import Study
 from .trial_model import EvaluationCache, TrialModel, evaluate, trial_model
 from .wall_limit import WallTimeExceeded
@@ -453,27 +456,27 @@ class Diagnoser:
         return joint
 
     def propose_holdout(self, causes: Sequence[Fit]) -> dict[str, Any] | None:
-        """The trial of the menu (``separating.proposals``) that would show the gain of a
+        """The trial of the menu (``separating.menu``) that would show the gain of a
         cause that the study's holdout trials cannot (none, or their baseline within
         noise), run under the baseline and the extended model; trials either cannot run
         are left out."""
-        menu = proposals([*self.fit_models, *self.holdout_models])
-        jobs = [*((m, []) for m in menu),
-                *_jobs(menu, [(c.candidate, c.values) for c in causes])]
+        trials = menu([*self.fit_models, *self.holdout_models])
+        jobs = [*((m, []) for m in trials),
+                *_jobs(trials, [(c.candidate, c.values) for c in causes])]
         self.ev.expect(len(jobs))
         flat = self.ev.batch(jobs)
-        ran = [(m, b, a) for m, b, a in zip(menu, flat[:len(menu)], flat[len(menu):])
+        ran = [(m, b, a) for m, b, a in zip(trials, flat[:len(trials)], flat[len(trials):])
                if not isinstance(b, str) and not isinstance(a, str)]
         return gain_trial(*map(list, zip(*ran))) if ran else None
 
     def separate(self, best: Fit, others: Sequence[Fit]) -> dict[str, Any]:
         """Per ambiguous candidate: the holdout trial and channel where its fitted prediction
         and the best's differ most (in noise units), and the same over the menu of trials
-        the study could add (``separating.proposals``), with the best of them."""
-        menu = proposals([*self.fit_models, *self.holdout_models])
+        the study could add (``separating.menu``), with the best of them."""
+        trials = menu([*self.fit_models, *self.holdout_models])
         out: dict[str, Any] = {}
         settings = [[(f.candidate, f.values)] for f in (best, *others)]
-        for key, models in (("holdout", self.holdout_models), ("proposed", menu)):
+        for key, models in (("holdout", self.holdout_models), ("proposed", trials)):
             if not models:
                 continue
             runs = self.runs(models, settings)
@@ -490,6 +493,8 @@ class Diagnoser:
                 entry[key] = top
                 if key == "proposed":     # what to add to the study to run it
                     entry[key] = {**top, "set": model.adds,
+                                  "measure": telling(top) if model.measure else [],
+                                  "source": model.source,
                                   "menu": {n: w["rms_difference_in_noise"]
                                            for n, w in where.items()}}
         return out

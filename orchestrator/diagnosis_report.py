@@ -35,12 +35,12 @@ def _separation(entry: dict[str, Any]) -> str:
                      f"{held['channel']} differ by {held['rms_difference_in_noise']:.1f} × "
                      "noise RMS)")
     if menu is not None and menu["separates"]:
-        parts.append(f"adding the trial {menu['trial']} ({', '.join(menu['set'])}) would: "
-                     f"there {menu['channel']} differs by {menu['rms_difference_in_noise']:.1f}"
-                     f" × noise (Δχ² {menu['delta_chi2']:.0f})")
+        parts.append(f"{_addition(menu)} would: there {menu['channel']} differs by "
+                     f"{menu['rms_difference_in_noise']:.1f} × noise (Δχ² "
+                     f"{menu['delta_chi2']:.0f})")
     elif menu is not None:
-        parts.append(f"{'nor does any' if parts else 'no'} trial the rig could add"
-                     f"{'' if parts else ' separates it'} (best: {menu['trial']}, "
+        parts.append(f"{'nor does any' if parts else 'no'} trial or channel the study could "
+                     f"add{'' if parts else ' separates it'} (best: {menu['trial']}, "
                      f"{menu['rms_difference_in_noise']:.2f} × noise RMS): on every trial of "
                      "the menu the two fitted causes make the same knee")
     else:
@@ -63,16 +63,26 @@ def _parameters(fit: "Fit", phi: float) -> dict[str, Any]:
     return out
 
 
+def _addition(p: dict[str, Any]) -> str:
+    """What a proposal of the menu adds to the study, for a person."""
+    if p.get("measure"):
+        return (f"measuring {', '.join(p['measure'])} in the runs of trial {p['source']} "
+                f"(a holdout trial on its scenario and measured file, `channels: "
+                f"[{', '.join(p['measure'])}]`, `role: holdout`)")
+    return f"adding the trial {p['trial']} (`set: {', '.join(p['set'])}`)"
+
+
 def _proposed_holdout(p: dict[str, Any], none_held: bool) -> str:
     """The held-out trial that would show the gain, for a person."""
     first = ("No trial is held out, so the gain is not measured. " if none_held
              else "")
     verdict = ("its baseline would be beyond noise, so it would show the gain" if p["shows"]
-               else "even there it is within noise: no trial of the menu would show the gain")
-    return (f"{first}Of the trials the rig could add, the extended model moves the prediction "
-            f"most on {p['trial']} (`set: {', '.join(p['set'])}`): Δχ² {p['delta_chi2']:.1f} "
-            f"over its {p['compared_values']} compared values, most on {p['channel']}; "
-            f"{verdict}.")
+               else "even there it is within noise: nothing the menu holds would show the "
+               "gain")
+    return (f"{first}Of the trials the rig could add and the channels the study's trials "
+            f"could measure, the extended model moves the prediction most by "
+            f"{_addition(p)}: Δχ² {p['delta_chi2']:.1f} over {p['compared_values']} compared "
+            f"values, most on {p['channel']}; {verdict}.")
 
 
 def _clean(report: dict[str, Any] | None) -> dict[str, Any] | None:

@@ -16,10 +16,18 @@ each settle and hold, as the data's rest segments are), and their noise the fit 
 channel (σ/√n with the model's resolution in quadrature), so a difference between two fits'
 predictions reads in the same units as the residuals of the study.
 
+The cheapest addition is often no new trial at all but a channel: the knee's pose
+coordinates that a trial of the study does not compare (the patella's, where a laxity study
+measured the tibia's), read from the same runs (``channel_proposals``). A patellofemoral
+cause (the MPFL's reference strain, measured: seed 3, 0.04 of strain) moves the
+patella's tilt by up to 3.4 deg and its lateral shift by up to 1.9 mm in the trial whose TF
+channels it moves by at most 0.09 mm and 0.25 deg. The added channels' noise is the trial's own for a channel of
+the same unit: the instrument that measured the tibia measures the patella.
+
 A proposal separates two fits when, on one of its channels, their predictions differ by
 ``SEPARATES`` × noise RMS over its compared values — the criterion the holdout trials are
-judged by. Rigs without a menu (the muscle loading rig, gait) propose nothing; the holdout
-trials are then all the report can point to.
+judged by. Rigs without a menu of trials (the muscle loading rig, gait) propose channels
+only.
 """
 from __future__ import annotations
 
@@ -30,6 +38,9 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from units import registry
+from units.knee.dynamics import COORDINATES
+from units.knee.mechanisms.coordinates import coordinate_mask
 from units.rig.laxity import TESTS, LaxityRig, schedule
 
 from .diagnosis_statistics import beyond_noise
@@ -54,6 +65,10 @@ LOADS = ("ap_force", "ie_torque", "vv_torque")
 class Proposal(TrialModel):
     #: what a study adds to the trial it comes from to run it, as --set items
     adds: list[str] = field(default_factory=list)
+    #: the channels it would measure that the trial it comes from does not compare
+    measure: list[str] = field(default_factory=list)
+    #: the study's trial it comes from
+    source: str = ""
 
 
 def _rig(model: TrialModel) -> tuple[str, dict[str, Any]] | None:
@@ -90,6 +105,82 @@ def proposals(models: Sequence[TrialModel]) -> list[TrialModel]:
     return menu
 
 
+def menu(models: Sequence[TrialModel]) -> list[TrialModel]:
+    """Everything a study could add: the rig's trials (``proposals``) and the channels its
+    trials could measure (``channel_proposals``)."""
+    return [*proposals(models), *channel_proposals(models)]
+
+
+def channel_proposals(models: Sequence[TrialModel]) -> list[TrialModel]:
+    """Per trial of ``models``: the same run comparing the pose coordinates (``COORDINATES``)
+    its compared channels' instance puts out and it does not compare, in a unit it measures
+    (their noise that of its channels in the unit), less the coordinates the instance
+    prescribes; none where there are none."""
+    out: list[TrialModel] = []
+    for m in models:
+        scenario = load_scenario(m.trial.scenario, m.trial.overrides)
+        compared = {c.name for c in m.channels}
+        added: list[tuple[str, str]] = []
+        for instance in dict.fromkeys(c.name.partition(".")[0] for c in m.channels):
+            variables = scenario.variables.get(instance, {})
+            spec = scenario.instances.get(instance)
+            free = np.ones(len(COORDINATES), bool)
+            if spec is not None and spec.unit == "knee":
+                prescribe = registry.get("knee").declare().parameter("prescribe").default
+                free = coordinate_mask(str(spec.parameters.get("prescribe", prescribe)))
+            for k, name in enumerate(COORDINATES):
+                info = variables.get(name)
+                full = f"{instance}.{name}"
+                if (info is not None and info.causality == "output" and free[k]
+                        and full not in compared):
+                    added.append((full, info.unit or "1"))
+        kept = [(n, u) for n, u in added if any(c.unit == u for c in m.channels)]
+        if kept:
+            out.append(_measuring(m, kept))
+    return out
+
+
+def _measuring(m: TrialModel, added: Sequence[tuple[str, str]]) -> Proposal:
+    channels = []
+    for name, unit in added:
+        same = [c for c in m.channels if c.unit == unit]
+        channels.append(replace(same[0], name=name,
+                                sigma=float(np.median([c.sigma for c in same])),
+                                noise_source=f"as {', '.join(c.name for c in same)}",
+                                resolution=float(np.median([c.resolution for c in same]))))
+    names = [c.name for c in channels]
+    # a trial that compares changes (its frames differ from the model's) would those too
+    trial = replace(m.trial, name=f"{m.name}+{'+'.join(_groups(names))}",
+                    measured=Path("(proposed)"), role="proposed", channels=names,
+                    relative=names if m.trial.relative else [])
+    t = m.measured.time
+    values = {n: np.zeros(t.size) for n in names}
+    if m.align != "time":
+        values[m.align] = m.measured.values[m.align]
+    measured = Measured(trial.measured, t, values,
+                        {c.name: c.unit for c in channels})
+    seg = m.compare.segments
+    if seg is not None:
+        n = np.array([b - a for a, b in seg], float)
+        s = {c.name: np.sqrt(c.sigma ** 2 / n + c.resolution ** 2) for c in channels}
+        y = {c.name: np.zeros(len(seg)) for c in channels}
+    else:
+        s = {c.name: np.full(m.compare.x.size, np.hypot(c.sigma, c.resolution))
+             for c in channels}
+        y = {c.name: np.zeros(m.compare.x.size) for c in channels}
+    record = sorted({tuple(n.split(".", 1)) for n in names}
+                    | ({tuple(m.align.split(".", 1))} if m.align != "time" else set()))
+    return Proposal(trial, measured, [replace(c, trial=trial.name) for c in channels],
+                    m.align, Comparison(y, s, m.compare.x, seg), list(m.overrides),
+                    m.stop_time, record, m.time_limit, m.time_limit_why,
+                    measure=names, source=m.name)
+
+
+def _groups(names: Sequence[str]) -> list[str]:
+    """'knee.pf.tilt', 'knee.pf.lateral', 'knee.tf.lateral' -> 'knee.pf', 'knee.tf'."""
+    return list(dict.fromkeys(n.rsplit(".", 1)[0] for n in names))
+
+
 def _holds(p: dict[str, Any], wanted: dict[str, Any]) -> bool:
     """A trial's rig settings ``p`` hold every angle of ``wanted`` under its loads."""
     return _angles(p) >= _angles(wanted) and all(
@@ -122,7 +213,8 @@ def _proposal(m: TrialModel, rig: str, p: dict[str, Any], label: str, changes: d
                           for c in m.channels},
                          np.array([t[b - 1] for _, b in segments]), segments)
     return Proposal(trial, measured, [replace(c, trial=trial.name) for c in m.channels],
-                    "time", compare, list(m.overrides), stop, list(m.record), adds=adds)
+                    "time", compare, list(m.overrides), stop, list(m.record),
+                    m.time_limit, m.time_limit_why, adds=adds, source=m.name)
 
 
 def difference(models: Sequence[TrialModel], a: Sequence[dict[str, np.ndarray]],
@@ -130,20 +222,28 @@ def difference(models: Sequence[TrialModel], a: Sequence[dict[str, np.ndarray]],
     """Where the predictions ``a`` and ``b`` (one run per model) differ most: the trial and
     channel of the largest RMS difference over its compared values, in noise units, whether
     that separates them, and the Δχ² that trial would put between them."""
-    where, most, chi2 = None, 0.0, {}
+    where, most, chi2, rms = None, 0.0, {}, {}
     for m, ra, rb in zip(models, a, b):
         pa, pb = m.reduce(ra), m.reduce(rb)
-        total = 0.0
+        total, rms[m.name] = 0.0, {}
         for c in m.channels:
             z = (pa[c.name] - pb[c.name]) / m.compare.s[c.name]
             total += float(z @ z)
-            d = float(np.sqrt(np.mean(z ** 2)))
+            d = rms[m.name][c.name] = float(np.sqrt(np.mean(z ** 2)))
             if d > most:
                 where, most = (m.name, c.name), d
         chi2[m.name] = total
     return {"trial": where and where[0], "channel": where and where[1],
             "rms_difference_in_noise": most, "separates": most >= SEPARATES,
-            "delta_chi2": chi2[where[0]] if where is not None else 0.0}
+            "delta_chi2": chi2[where[0]] if where is not None else 0.0,
+            "by_channel": rms[where[0]] if where is not None else {}}
+
+
+def telling(d: dict[str, Any], most: int = 3) -> list[str]:
+    """Of ``difference``'s trial, the channels (at most ``most``, largest first) where the
+    predictions part by ``SEPARATES`` × noise, else the one where they part most."""
+    ranked = sorted(d["by_channel"], key=d["by_channel"].get, reverse=True)
+    return [c for c in ranked if d["by_channel"][c] >= SEPARATES][:most] or ranked[:1]
 
 
 def gain_trial(models: Sequence[Proposal], before: Sequence[dict[str, np.ndarray]],
@@ -158,7 +258,9 @@ def gain_trial(models: Sequence[Proposal], before: Sequence[dict[str, np.ndarray
     found = [(difference([m], [b], [a]), m) for m, b, a in zip(models, before, after)]
     (d, m) = max(found, key=lambda dm: dm[0]["delta_chi2"])
     n = sum(len(m.compare.s[c.name]) for c in m.channels)
-    return {"trial": m.name, "set": m.adds, "delta_chi2": d["delta_chi2"],
+    return {"trial": m.name, "set": m.adds, "measure": telling(d) if m.measure else [],
+            "source": m.source,
+            "delta_chi2": d["delta_chi2"],
             "compared_values": n, "channel": d["channel"],
             "rms_difference_in_noise": d["rms_difference_in_noise"],
             "shows": beyond_noise(n + d["delta_chi2"], n),

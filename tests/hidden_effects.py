@@ -5,8 +5,9 @@ A case: a candidate drawn from one family of the catalog by the seed, its streng
 uniformly in [0.3, 1] of their range's side (the sign, where the range has two, by the
 seed), hidden in data that the *explicit* knee synthesizes (its own noise seed, and
 nuisance settings the seed draws: ``NUISANCE``) for the laxity study of issue 13: fit at 0,
-30 and 60 deg, holdout at 15 and 45 deg and at 0, 30 and 60 deg under half the loads, where
-causes at extension show, six tests each, 2 s settle and 1.5 s holds; for the families that
+30 and 60 deg, holdout at 15 and 45 deg, at 0, 30 and 60 deg under half the loads, where
+causes at extension show, and the patella's pose in the fit's runs, where causes of the
+patellofemoral ligaments show, six tests each, 2 s settle and 1.5 s holds; for the families that
 need the quadriceps loaded, the loaded laxity study (200 N, drawers at 30/60/90 deg,
 holdout 45 deg, the patella's pose among the channels); for thigh-calf contact, which acts
 past ~130 deg, a deep-flexion drawer study (30/90/130/140 deg, holdout 135 deg), the laxity
@@ -66,8 +67,16 @@ ISSUE_TRIALS = [
 #: 60 deg under half the loads)
 HALF_LOADS = {f"rig.{q.name}": LOAD_FACTOR * q.default for q in LaxityRig.parameters
               if q.name in LOADS}
+#: and a third, the patella's pose in the fit trial's runs (a marker on it, its data apart
+#: from the fit's TF channels and never fitted), because a cause of the patellofemoral
+#: ligaments shows in no TF channel of any laxity trial (measured, seed 3: the MPFL's
+#: reference strain +0.043, holdout RMS 0.94 x noise at 15/45 deg and at half the loads;
+#: in the patella's pose of the fit's runs 31.9 x noise, and 2.9 after the cause fitted on
+#: the TF channels alone)
 TRIALS = [*ISSUE_TRIALS, {**ISSUE_TRIALS[0], "name": "holdout_loads", "role": "holdout",
-                          "set": {**ISSUE_TRIALS[0]["set"], **HALF_LOADS}}]
+                          "set": {**ISSUE_TRIALS[0]["set"], **HALF_LOADS}},
+          {**ISSUE_TRIALS[0], "name": "holdout_patella", "role": "holdout",
+           "channels": PATELLA}]
 #: the loaded laxity study: 200 N of quadriceps, drawers at 30/60/90 deg (holdout 45 deg)
 QUADRICEPS = {"knee.quadriceps.applied_force": 200.0}
 LOADED_TRIALS = [

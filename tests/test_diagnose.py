@@ -131,13 +131,14 @@ def test_a_weaker_lcl_is_ambiguous_with_its_partial_loss(tmp_path):
     doc = _case(tmp_path, "stiffness:LCL:change=-0.4", 22, [FIT])
     assert doc["verdict"] == "ambiguous"
     assert {doc["causes"][0]["id"], *doc["ambiguous_with"]} == {"stiffness:LCL", "loss:LCL"}
-    # the same knee on every trial the rig could add: none of the menu separates them
+    # the same knee on every trial the rig could add and in every coordinate the fit's runs
+    # could measure: none of the menu separates them
     rival = doc["ambiguous_with"][0]
     menu = doc["separating_trials"][rival]["proposed"]
-    assert len(menu["menu"]) == 10 and not menu["separates"]
-    assert max(menu["menu"].values()) < 0.5
-    assert "no trial the rig could add separates it" in (tmp_path / "out" /
-                                                          "diagnosis.md").read_text()
+    assert len(menu["menu"]) == 11 and "fit30+knee.tf+knee.pf" in menu["menu"]
+    assert max(menu["menu"].values()) < 0.5 and not menu["separates"]
+    assert "no trial or channel the study could add separates it" in (
+        tmp_path / "out" / "diagnosis.md").read_text()
 
 
 def test_data_without_a_cause_are_explained_by_noise(tmp_path):

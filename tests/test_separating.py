@@ -1,5 +1,6 @@
-"""The menu of extra trials that would separate ambiguous causes (orchestrator/separating.py):
-what it proposes, and that its predicted difference is what running the proposal shows.
+"""The menu of extra trials and channels that would separate ambiguous causes
+(orchestrator/separating.py): what it proposes, and that its predicted difference is what
+running the proposal shows.
 The diagnosis that uses it end to end: tests/test_diagnose.py (the LCL case)."""
 from __future__ import annotations
 
@@ -11,9 +12,20 @@ import numpy as np
 import pytest
 import yaml
 
-from orchestrator.separating import LOADS, MENU_ANGLES, difference, gain_trial, proposals
+from orchestrator.separating import (
+    LOADS,
+    MENU_ANGLES,
+    SEPARATES,
+    channel_proposals,
+    difference,
+    gain_trial,
+    menu,
+    proposals,
+    telling,
+)
 from orchestrator.study import load_study
 from orchestrator.trial_model import trial_model
+from units.knee.dynamics import COORDINATES
 from units.rig.laxity import TESTS, LaxityRig, schedule
 
 FIT = {"name": "fit", "scenario": "laxity", "stop_time": 8.0, "channels": H.CHANNELS,
@@ -23,16 +35,22 @@ HOLDOUT = {"name": "holdout", "scenario": "laxity", "stop_time": 5.5, "role": "h
            "channels": H.CHANNELS, "set": {"rig.angles": "15", "rig.tests": "anterior", **H.RIG}}
 
 
-def _models(tmp_path, trials):
+def _write(path, t):
+    n = int(round(t["stop_time"] / 0.01)) + 1
+    with h5py.File(path, "w") as f:
+        f["time"] = np.linspace(0.0, t["stop_time"], n)
+        f["time"].attrs["unit"] = "s"
+        rng = np.random.default_rng(len(t["name"]))
+        for c in t.get("channels", H.CHANNELS):
+            f[c.replace(".", "/", 1)] = 1e-4 * rng.standard_normal(n)
+            f[c.replace(".", "/", 1)].attrs["unit"] = "rad" if c.rsplit(".", 1)[1] in (
+                "flexion", "varus", "internal", "rotation", "tilt") else "m"
+
+
+def _models(tmp_path, trials, write=True):
     for t in trials:
-        n = int(round(t["stop_time"] / 0.01)) + 1
-        with h5py.File(tmp_path / f"{t['name']}.h5", "w") as f:
-            f["time"] = np.linspace(0.0, t["stop_time"], n)
-            f["time"].attrs["unit"] = "s"
-            rng = np.random.default_rng(len(t["name"]))
-            for c in H.CHANNELS:
-                f[c.replace(".", "/", 1)] = 1e-4 * rng.standard_normal(n)
-                f[c.replace(".", "/", 1)].attrs["unit"] = "m" if "anterior" in c else "rad"
+        if write:
+            _write(tmp_path / f"{t['name']}.h5", t)
     path = tmp_path / "study.yaml"
     path.write_text(yaml.safe_dump({"kneecosim_study": 1, "trials": [
         {**t, "measured": f"{t['name']}.h5"} for t in trials]}))
@@ -103,7 +121,7 @@ def test_the_predicted_difference_is_what_the_two_runs_show(tmp_path):
     z = {c: (a[c] - b[c]) / proposal.compare.s[c] for c in a}
     rms = {c: float(np.sqrt(np.mean(v ** 2))) for c, v in z.items()}
     assert d["separates"] and d["trial"] == "fit@90deg"
-    assert d["channel"] == max(rms, key=rms.get)
+    assert d["channel"] == max(rms, key=rms.get) and d["by_channel"] == pytest.approx(rms)
     assert d["rms_difference_in_noise"] == pytest.approx(max(rms.values()))
     assert d["delta_chi2"] == pytest.approx(sum(float(v @ v) for v in z.values()))
     # as the holdout a diagnosis lacks: the trial, what to add, and that it would show
@@ -113,3 +131,57 @@ def test_the_predicted_difference_is_what_the_two_runs_show(tmp_path):
     assert g["delta_chi2"] == pytest.approx(d["delta_chi2"]) and g["compared_values"] == n
     assert g["shows"]
     assert not gain_trial([proposal], [intact], [intact])["shows"]
+
+
+def test_the_menu_measures_the_pose_coordinates_a_trial_does_not_compare(tmp_path):
+    fit, holdout = _models(tmp_path, [FIT, HOLDOUT])
+    extra = channel_proposals([fit, holdout])
+    assert [m.name for m in extra] == ["fit+knee.tf+knee.pf", "holdout+knee.tf+knee.pf"]
+    assert [m.name for m in menu([fit, holdout])] == [
+        *(m.name for m in proposals([fit, holdout])), *(m.name for m in extra)]
+    for m, source in zip(extra, (fit, holdout)):
+        # the knee's twelve coordinates less the three compared and the prescribed flexion
+        wanted = [f"knee.{c}" for c in COORDINATES
+                  if f"knee.{c}" not in H.CHANNELS and c != "tf.flexion"]
+        assert m.measure == [c.name for c in m.channels] == wanted
+        assert m.source == source.name and m.adds == [] and m.record == sorted(
+            tuple(c.split(".", 1)) for c in wanted)
+        # the same runs' rest segments; a channel's noise that of the trial's in its unit
+        assert m.compare.segments == source.compare.segments
+        assert m.stop_time == source.stop_time and m.trial.overrides == source.trial.overrides
+        for c in m.channels:
+            same = [s for s in source.channels if s.unit == c.unit]
+            assert c.sigma == pytest.approx(float(np.median([s.sigma for s in same])))
+            n = np.array([b - a for a, b in m.compare.segments], float)
+            assert m.compare.s[c.name] == pytest.approx(np.sqrt(c.sigma ** 2 / n
+                                                                + c.resolution ** 2))
+        assert m.trial.relative == []
+    # a trial comparing changes (its frames are not the model's) would compare theirs too
+    changes = {**FIT, "name": "changes", "relative": ["knee.tf.anterior"]}
+    _, rel = _models(tmp_path, [FIT, changes])
+    assert channel_proposals([rel])[0].trial.relative == channel_proposals([rel])[0].measure
+    # a trial that compares every free coordinate has nothing to add
+    every = {**HOLDOUT, "channels": [f"knee.{c}" for c in COORDINATES if c != "tf.flexion"]}
+    _write(tmp_path / "holdout.h5", every)
+    _, full = _models(tmp_path, [FIT, every], write=False)
+    assert [m.source for m in channel_proposals([fit, full])] == ["fit"]
+
+
+def test_a_patellofemoral_cause_shows_in_the_patella_where_the_tibia_does_not(tmp_path):
+    # the MPFL, 0.05 of reference strain tighter, in the fit's own runs: its channels (the
+    # tibia's) move by less than the patella's pose, which the menu names
+    fit, = _models(tmp_path, [FIT])
+    extra, = channel_proposals([fit])
+    tight = ["knee.ligament.MPFL.reference_strain=0.025"]
+    before, after = extra.simulate([]), extra.simulate(tight)
+    d = difference([extra], [before], [after])
+    assert d["channel"].startswith("knee.pf.") and d["separates"]
+    tibia = difference([fit], [fit.simulate([])], [fit.simulate(tight)])
+    assert tibia["rms_difference_in_noise"] < 0.2 * d["rms_difference_in_noise"]
+    g = gain_trial([extra], [before], [after])
+    # what to measure: the coordinates that part by SEPARATES x noise, largest first
+    assert g["trial"] == extra.name and g["shows"]
+    assert g["measure"] == telling(d) and g["measure"][0] == d["channel"]
+    assert 1 <= len(g["measure"]) <= 3 and all(
+        d["by_channel"][c] >= SEPARATES for c in g["measure"])
+    assert g["source"] == "fit" and g["set"] == []
