@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 import yaml
 
+from .diagnosis_statistics import beyond_noise
 from .labels import display_unit
 from .trial_model import TrialModel
 
@@ -85,6 +86,17 @@ def _proposed_holdout(p: dict[str, Any], none_held: bool) -> str:
             f"values, most on {p['channel']}; {verdict}.")
 
 
+def _misfit_left(d: "Diagnosis") -> bool | None:
+    """The fit with its causes still beyond noise (None without causes): what is left is
+    not theirs (the model's own error, or a mechanism the catalog lacks), and it biases their
+    values past their intervals (Brynjarsdóttir & O'Hagan 2014)."""
+    if not d.causes:
+        return None
+    n = d.fit_residuals["compared_values"]
+    chi2 = n * d.fit_residuals["rms_normalized_after"] ** 2
+    return beyond_noise(chi2, n - sum(len(c.candidate.strengths) for c in d.causes))
+
+
 def _clean(report: dict[str, Any] | None) -> dict[str, Any] | None:
     if report is None:
         return None
@@ -115,7 +127,8 @@ def as_json(d: "Diagnosis", solver_overrides: Sequence[str]) -> dict[str, Any]:
         "separating_trials": d.separating,
         "ranking": ranking,
         "baseline": {"chi2": d.baseline_chi2, "compared_values": d.n},
-        "fit": {**_clean(d.fit_residuals), "variance_factor": d.phi},
+        "fit": {**_clean(d.fit_residuals), "variance_factor": d.phi,
+                "misfit_left": _misfit_left(d)},
         "holdout": _clean(d.holdout),
         "holdout_proposal": d.holdout_proposal,
         "evaluations": d.evaluations,
@@ -154,6 +167,14 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
         lines.append(f"\nIntervals from the fit's Jacobian, × √{d.phi:.2f} (the residual "
                      "variance factor, at least 1); they do not hold the model's own error "
                      "(its solver's, its geometry's), which can move a value by more.")
+        if doc["fit"]["misfit_left"]:
+            lines.append(f"\nWith the cause, the fit still leaves "
+                         f"{d.fit_residuals['rms_normalized_after']:.2f} × noise, beyond "
+                         "noise: that part of the misfit is not the cause's (the model's own "
+                         "error, or a mechanism the catalog lacks), and a model error the "
+                         "cause takes up can bias its values by more than their intervals "
+                         "(Brynjarsdóttir & O'Hagan 2014); see where it is left in the table "
+                         "above.")
         bound = [f"{c['id']} {k}" for c in doc["causes"] for k, v in c["parameters"].items()
                  if v["at_bound"]]
         if bound:

@@ -316,6 +316,18 @@ def test_beyond_noise_flags_the_alpha_share_of_pure_noise_and_is_json_plain():
     json.dumps({"shows": beyond_noise(np.float64(n), n)})
 
 
+def test_a_fit_that_leaves_more_than_noise_says_so():
+    from types import SimpleNamespace as NS
+
+    from orchestrator.diagnosis_report import _misfit_left
+    cause = NS(candidate=NS(strengths=[NS(), NS()]))
+    for rms, left in ((1.0, False), (1.2, True), (3.76, True)):
+        d = NS(causes=[cause], fit_residuals={"compared_values": 400,
+                                              "rms_normalized_after": rms})
+        assert _misfit_left(d) is left          # χ²(398) 99 %: 466, RMS 1.08
+    assert _misfit_left(NS(causes=[], fit_residuals={})) is None
+
+
 def test_the_seeded_cases_data_are_made_under_drawn_nuisance_settings(tmp_path, monkeypatch):
     cases = [H.draw(seed, f) for seed in range(3) for f in (*H.FAMILIES, "clean")]
     for case in cases:
