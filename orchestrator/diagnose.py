@@ -78,6 +78,7 @@ from .fitting import Fit, Problem, fit
 from .pool import make_pool
 from .scenario import load_scenario
 from .separating import difference, gain_trial, menu, telling
+from .solver_resolution import resolution, tighter
 from .study import Study
 from .trial_model import EvaluationCache, TrialModel, evaluate, trial_model
 from .wall_limit import WallTimeExceeded
@@ -125,6 +126,8 @@ class Diagnosis:
     holdout_proposal: dict[str, Any] | None = None
     #: ``Evaluator.batches``
     batches: list[tuple[float, list[float]]] = field(default_factory=list)
+    #: per fit trial, the quasi-static solver's resolution (``solver_resolution``)
+    solver_resolution: dict[str, Any] = field(default_factory=dict)
 
 
 class Evaluator:
@@ -266,6 +269,7 @@ class Diagnoser:
         start = time.perf_counter()
         P = self.problem
         base, hb = self.baselines()
+        resolution = self.resolution(base)
         r0 = P.residual(base)
         chi0 = float(r0 @ r0)
         consistent = self._within_noise(chi0, 0)
@@ -335,7 +339,20 @@ class Diagnoser:
             after=after_runs, failed=self.ev.failed, timed_out=self.ev.timed_out,
             time_limits={m.name: m.time_limit for m in [*self.fit_models,
                                                          *self.holdout_models]},
-            holdout_proposal=proposal, batches=self.ev.batches)
+            holdout_proposal=proposal, batches=self.ev.batches,
+            solver_resolution=resolution)
+
+    def resolution(self, base: Sequence[dict[str, np.ndarray]]) -> dict[str, Any]:
+        """The quasi-static solver's resolution on each fit trial against its noise
+        (``solver_resolution``): its baseline again at a tighter equilibrium tolerance."""
+        sets = [tighter(m) for m in self.fit_models]
+        jobs = [(m, s) for m, s in zip(self.fit_models, sets) if s is not None]
+        if not jobs:
+            return {}
+        self.ev.expect(len(jobs))
+        ran = iter(self.ev.batch(jobs))
+        checks = [next(ran) if s is not None else None for s in sets]
+        return resolution(self.fit_models, base, checks)
 
     def baselines(self) -> tuple[list[dict[str, np.ndarray]], list[dict[str, np.ndarray]]]:
         """The fit and the holdout trials as the study gives them, in one batch; each

@@ -14,6 +14,7 @@ import yaml
 
 from .diagnosis_statistics import beyond_noise
 from .labels import display_unit
+from .solver_resolution import FACTOR, limiting
 from .trial_model import TrialModel
 
 if TYPE_CHECKING:
@@ -141,6 +142,7 @@ def as_json(d: "Diagnosis", solver_overrides: Sequence[str]) -> dict[str, Any]:
                                                           for v in e]}
                     for w, e in d.batches],
         "solver_overrides": list(solver_overrides),
+        "solver_resolution": d.solver_resolution,
     }
 
 
@@ -158,6 +160,15 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
         lines.append(f"| {name} | {unit} | {c['noise'] * k:.3g} ({c['noise_source']}) | "
                      f"{c['rms_before'] * k:.3g} | {c['rms_after'] * k:.3g} | "
                      f"{c['rms_normalized_before']:.2f} | {c['rms_normalized_after']:.2f} |")
+    coarse = limiting(d.solver_resolution)
+    if coarse:
+        where = "; ".join(f"{t}:{c} {rms:.2f} × noise RMS (at most {top:.1f})"
+                          for t, c, rms, top in coarse[:3])
+        lines += ["", f"The quasi-static solver's own resolution is a sizeable part of the "
+                  f"noise here: its baseline at {FACTOR:g} × the equilibrium tolerance moves "
+                  f"{where}. A fit can stop at such a jump, and intervals from finite "
+                  "differences across them are too narrow; lower the knee's "
+                  "`equilibrium_tolerance` where it still solves."]
     if d.causes:
         lines += ["", "## The cause"]
         for c in doc["causes"]:

@@ -21,8 +21,9 @@ coordinates that a trial of the study does not compare (the patella's, where a l
 measured the tibia's), read from the same runs (``channel_proposals``). A patellofemoral
 cause (the MPFL's reference strain, measured: seed 3, 0.04 of strain) moves the
 patella's tilt by up to 3.4 deg and its lateral shift by up to 1.9 mm in the trial whose TF
-channels it moves by at most 0.09 mm and 0.25 deg. The added channels' noise is the trial's own for a channel of
-the same unit: the instrument that measured the tibia measures the patella.
+channels it moves by at most 0.09 mm and 0.25 deg. The added channels' noise is the trial's
+own for a channel of the same unit: the instrument that measured the tibia measures the
+patella.
 
 A proposal separates two fits when, on one of its channels, their predictions differ by
 ``SEPARATES`` × noise RMS over its compared values — the criterion the holdout trials are
