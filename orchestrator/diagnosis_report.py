@@ -89,8 +89,8 @@ def _proposed_holdout(p: dict[str, Any], none_held: bool) -> str:
 
 def _misfit_left(d: "Diagnosis") -> bool | None:
     """The fit with its causes still beyond noise (None without causes): what is left is
-    not theirs (the model's own error, or a mechanism the catalog lacks), and it biases their
-    values past their intervals (Brynjarsdóttir & O'Hagan 2014)."""
+    not theirs (the model's own error, or a mechanism the catalog lacks), and what of it they
+    take up can bias their values past their intervals (Brynjarsdóttir & O'Hagan 2014)."""
     if not d.causes:
         return None
     n = d.fit_residuals["compared_values"]

@@ -47,7 +47,7 @@ from units.rig.laxity import TESTS, LaxityRig, schedule
 from .diagnosis_statistics import beyond_noise
 from .measured import Measured
 from .scenario import load_scenario
-from .trial_model import Comparison, TrialModel
+from .trial_model import Comparison, TrialModel, compared_noise
 
 #: two fitted causes whose predictions on a trial differ by this RMS (× noise) are told apart
 SEPARATES = 2.0
@@ -160,19 +160,13 @@ def _measuring(m: TrialModel, added: Sequence[tuple[str, str]]) -> Proposal:
         values[m.align] = m.measured.values[m.align]
     measured = Measured(trial.measured, t, values,
                         {c.name: c.unit for c in channels})
-    seg = m.compare.segments
-    if seg is not None:
-        n = np.array([b - a for a, b in seg], float)
-        s = {c.name: np.sqrt(c.sigma ** 2 / n + c.resolution ** 2) for c in channels}
-        y = {c.name: np.zeros(len(seg)) for c in channels}
-    else:
-        s = {c.name: np.full(m.compare.x.size, np.hypot(c.sigma, c.resolution))
-             for c in channels}
-        y = {c.name: np.zeros(m.compare.x.size) for c in channels}
+    seg, size = m.compare.segments, m.compare.x.size
+    compare = Comparison({c.name: np.zeros(size) for c in channels},
+                         compared_noise(channels, seg, size), m.compare.x, seg)
     record = sorted({tuple(n.split(".", 1)) for n in names}
                     | ({tuple(m.align.split(".", 1))} if m.align != "time" else set()))
     return Proposal(trial, measured, [replace(c, trial=trial.name) for c in channels],
-                    m.align, Comparison(y, s, m.compare.x, seg), list(m.overrides),
+                    m.align, compare, list(m.overrides),
                     m.stop_time, record, m.time_limit, m.time_limit_why,
                     measure=names, source=m.name)
 
@@ -203,15 +197,13 @@ def _proposal(m: TrialModel, rig: str, p: dict[str, Any], label: str, changes: d
             b = int(np.searchsorted(t, ph.end - 1e-9))
             if b > a:
                 segments.append((a, b))
-    n = np.array([b - a for a, b in segments], float)
     trial = replace(m.trial, name=f"{m.name}@{label}", measured=Path("(proposed)"),
                     overrides=[*m.trial.overrides, *adds], stop_time=stop, role="proposed",
                     compare="rest")
     measured = Measured(trial.measured, t, {c.name: np.zeros(t.size) for c in m.channels},
                         {c.name: c.unit for c in m.channels})
     compare = Comparison({c.name: np.zeros(len(segments)) for c in m.channels},
-                         {c.name: np.sqrt(c.sigma ** 2 / n + c.resolution ** 2)
-                          for c in m.channels},
+                         compared_noise(m.channels, segments, len(segments)),
                          np.array([t[b - 1] for _, b in segments]), segments)
     return Proposal(trial, measured, [replace(c, trial=trial.name) for c in m.channels],
                     "time", compare, list(m.overrides), stop, list(m.record),

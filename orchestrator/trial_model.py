@@ -247,6 +247,17 @@ def _rest_segments(t: np.ndarray, ys: Sequence[np.ndarray], sigmas: Sequence[flo
     return segments
 
 
+def compared_noise(channels: Sequence[Channel], segments: Sequence[tuple[int, int]] | None,
+                   size: int) -> dict[str, np.ndarray]:
+    """Per channel the standard deviation of each of its ``size`` compared values: a rest
+    segment's mean (σ/√n, the model's resolution in quadrature), or a sample's where
+    ``segments`` is None."""
+    if segments is not None:
+        n = np.array([b - a for a, b in segments], float)
+        return {c.name: np.sqrt(c.sigma ** 2 / n + c.resolution ** 2) for c in channels}
+    return {c.name: np.full(size, np.hypot(c.sigma, c.resolution)) for c in channels}
+
+
 def trial_model(trial: Trial, diagnosis_overrides: Sequence[str] = ()) -> TrialModel:
     """Read and check a trial's measured file against its scenario; InputError naming the
     file, channel or key otherwise. Nothing runs."""
@@ -319,16 +330,14 @@ def trial_model(trial: Trial, diagnosis_overrides: Sequence[str] = ()) -> TrialM
             raise InputError(f"{where}: the data never rest (no run of "
                              f"{REST_MIN_SAMPLES} samples moving less than {REST_SIGMAS:g} σ "
                              f"in {REST_WINDOW:g} s); give the trial 'compare: all'")
-        n = np.array([b - a for a, b in segments], float)
         compare = Comparison(
             {c.name: np.array([np.mean(y[c.name][a:b]) for a, b in segments])
              for c in channels},
-            {c.name: np.sqrt(c.sigma ** 2 / n + c.resolution ** 2) for c in channels},
+            compared_noise(channels, segments, len(segments)),
             np.array([measured.time[b - 1] for a, b in segments]), segments)
     else:
         grid = measured.time if trial.align == "time" else measured.values[trial.align]
-        compare = Comparison(y, {c.name: np.full(grid.size, np.hypot(c.sigma, c.resolution))
-                                 for c in channels}, grid, None)
+        compare = Comparison(y, compared_noise(channels, None, grid.size), grid, None)
     record = sorted({tuple(c.name.split(".", 1)) for c in channels}
                     | ({tuple(trial.align.split(".", 1))} if trial.align != "time" else set()))
     return TrialModel(trial, measured, channels, trial.align, compare,
