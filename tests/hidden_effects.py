@@ -10,7 +10,7 @@ causes at extension show, and the patella's pose in the fit's runs, where causes
 patellofemoral ligaments show, six tests each, 2 s settle and 1.5 s holds; for the families that
 need the quadriceps loaded, the loaded laxity study (200 N, drawers at 30/60/90 deg,
 holdout 45 deg, the patella's pose among the channels); for thigh-calf contact, which acts
-past ~130 deg, a deep-flexion drawer study (30/90/130/140 deg, holdout 135 deg), the laxity
+past ~130 deg, a deep-flexion drawer study (30/90/130/140 deg, holdout 135/150 deg), the laxity
 of a subject whose calf can touch the thigh. The
 diagnosis sees the study without the explicit settings: the shipped quasi-static laxity
 scenario, all candidates.
@@ -86,17 +86,18 @@ LOADED_TRIALS = [
     {"name": "holdout", "scenario": "laxity", "stop_time": 8.0, "role": "holdout",
      "channels": CHANNELS + PATELLA,
      "set": {"rig.angles": "45", "rig.tests": "anterior,posterior", **RIG, **QUADRICEPS}}]
-#: the deep-flexion drawer study: at 140 deg under a thigh-calf force the quasi-static knee's
-#: line search stalls at 0.10-0.15 N on tf.anterior (measured; 0.34 N at 143 deg: the
-#: contact's force is not smooth below that), so the deepest angle is 140 deg and the
-#: equilibrium tolerance 0.3 N (at the drawer's 59 N/mm there, 5 um; below the model's
-#: 20 um resolution at any stiffness above 15 N/mm)
-DEEP_SET = {"rig.tests": "anterior,posterior", **RIG, "knee.equilibrium_tolerance": 0.3}
+#: the deep-flexion drawer study, at the knee's default equilibrium tolerance: the 0.3 N it
+#: once needed (the line search stalled at 0.1-0.15 N at 140 deg on a contact force that
+#: jumped at the femoral cartilage's rim, smoothed since) let the fit stop on jumps of its
+#: chi2 (seed 3: 890 where the truth gave 254). The holdout goes past the fit, to 150 deg
+#: (the force law's reference angle), because an onset the candidate's range allows as late
+#: as 145 deg shows nothing at 135 (seed 4: onset 136.7 deg, holdout 0.71 -> 0.71 x noise)
+DEEP_SET = {"rig.tests": "anterior,posterior", **RIG}
 DEEP_TRIALS = [
     {"name": "fit", "scenario": "laxity", "stop_time": 33.4, "channels": CHANNELS,
      "set": {"rig.angles": "30,90,130,140", **DEEP_SET}},
-    {"name": "holdout", "scenario": "laxity", "stop_time": 11.5, "role": "holdout",
-     "channels": CHANNELS, "set": {"rig.angles": "135", **DEEP_SET}}]
+    {"name": "holdout", "scenario": "laxity", "stop_time": 19.5, "role": "holdout",
+     "channels": CHANNELS, "set": {"rig.angles": "135,150", **DEEP_SET}}]
 DETECTABLE = 30.0
 CLEAN = "cocontraction:hamstrings:ratio=0"
 

@@ -14,10 +14,6 @@ from units.knee import mechanisms
 from units.knee.mechanisms import Evaluation, thigh_calf
 from units.knee.unit import KneeUnit
 
-#: the equilibrium tolerance of these runs, N: past 140° the default 0.01 N stalls the
-#: line search at ~0.3 N on tf.anterior once the quadriceps pulls 800 N; 0.1 N is still
-#: an order below what a rig resolves
-TOLERANCE = 0.1
 DEFAULTS = {p.name: p.default for p in KneeUnit.declare().parameters}
 WEIGHT = DEFAULTS["thigh_calf.body_weight"]
 
@@ -37,8 +33,7 @@ def flexed(flexion_deg: float, mechanism_names=None, **parameters) -> KneeUnit:
     """A quasi-static knee under 400 N of quadriceps, flexed from 30° in 10° steps (it
     cannot start in deep flexion: from the neutral pose the condyles pass through)."""
     structure = {} if mechanism_names is None else {"mechanisms": mechanism_names}
-    unit = KneeUnit({"solver": "quasi_static", "equilibrium_tolerance": TOLERANCE,
-                     **parameters}, structure)
+    unit = KneeUnit({"solver": "quasi_static", **parameters}, structure)
     unit.u["quadriceps.applied_force"] = 400.0
     unit.u["prescribed.tf.flexion"] = math.radians(30.0)
     unit.initialize(0.0)
@@ -165,7 +160,7 @@ def test_below_the_onset_it_does_nothing():
 
 
 def test_an_explicit_run_with_it_on_stays_finite():
-    parameters = {"thigh_calf.scale": 1.0, "equilibrium_tolerance": TOLERANCE}
+    parameters = {"thigh_calf.scale": 1.0}
     settled = flexed(140.0, **parameters)
     unit = KneeUnit({"solver": "explicit", **parameters})
     unit.u["quadriceps.applied_force"] = 400.0
