@@ -217,14 +217,12 @@ def difference(models: Sequence[TrialModel], a: Sequence[dict[str, np.ndarray]],
     that separates them, and the Δχ² that trial would put between them."""
     where, most, chi2, rms = None, 0.0, {}, {}
     for m, ra, rb in zip(models, a, b):
-        pa, pb = m.reduce(ra), m.reduce(rb)
         total, rms[m.name] = 0.0, {}
-        for c in m.channels:
-            z = (pa[c.name] - pb[c.name]) / m.compare.s[c.name]
+        for c, z in m.in_noise(ra, rb).items():
             total += float(z @ z)
-            d = rms[m.name][c.name] = float(np.sqrt(np.mean(z ** 2)))
+            d = rms[m.name][c] = float(np.sqrt(np.mean(z ** 2)))
             if d > most:
-                where, most = (m.name, c.name), d
+                where, most = (m.name, c), d
         chi2[m.name] = total
     return {"trial": where and where[0], "channel": where and where[1],
             "rms_difference_in_noise": most, "separates": most >= SEPARATES,

@@ -64,13 +64,10 @@ def resolution(models: Sequence[TrialModel], base: Sequence[dict[str, np.ndarray
         if isinstance(c, str):
             out[m.name] = {"error": c}
             continue
-        pb, pc = m.reduce(b), m.reduce(c)
-        channels = {}
-        for ch in m.channels:
-            z = (pc[ch.name] - pb[ch.name]) / m.compare.s[ch.name]
-            channels[ch.name] = {"rms_in_noise": float(np.sqrt(np.mean(z ** 2))),
-                                 "max_in_noise": float(np.max(np.abs(z))) if z.size else 0.0}
-        out[m.name] = {"channels": channels}
+        out[m.name] = {"channels": {
+            ch: {"rms_in_noise": float(np.sqrt(np.mean(z ** 2))),
+                 "max_in_noise": float(np.max(np.abs(z))) if z.size else 0.0}
+            for ch, z in m.in_noise(c, b).items()}}
     return out
 
 

@@ -176,6 +176,14 @@ class TrialModel:
             return {k: np.asarray(values[k], float) for k in self.compare.y}
         return {k: np.array([np.mean(values[k][a:b]) for a, b in seg]) for k in self.compare.y}
 
+    def in_noise(self, a: dict[str, np.ndarray], b: dict[str, np.ndarray]
+                 ) -> dict[str, np.ndarray]:
+        """Per channel, the compared values of run ``a`` less those of run ``b``, in noise
+        units (two predictions, not data: what would part them on this trial)."""
+        ra, rb = self.reduce(a), self.reduce(b)
+        return {c.name: (ra[c.name] - rb[c.name]) / self.compare.s[c.name]
+                for c in self.channels}
+
 
 def _estimated_noise(y: np.ndarray) -> float:
     """σ from second differences, robustly (1.4826 MAD; a second difference of white noise
