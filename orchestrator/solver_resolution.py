@@ -3,13 +3,15 @@
 The quasi-static knee stops its Newton iterations when every residual force is below its
 equilibrium tolerance, so a result is the equilibrium only to within that tolerance: where
 the knee is stiff, micrometres; where a coordinate is soft (internal rotation in deep
-flexion) and the tolerance had to be loose for the solve to finish (0.3 N past 130 deg, where
-the contact's force is not smooth enough for 0.01 N), a fraction of a degree. Then a change
-of a strength by 10⁻⁶ of its range can move a compared value by several noise σ (measured,
-seed 3's thigh-calf case: χ² 404, 510 or 562 on 63 values for changes of the scale below
-2·10⁻⁶ of its range, 678 within 10⁻⁴), a fit stops where such a jump looks like a minimum
-(there: at χ² 890, where the true strengths give 254 and a point between the two 48), and
-the finite-difference Jacobian, taken across jumps, makes its intervals far too narrow.
+flexion) and the tolerance is loose (0.3 N, which the suite's deep-flexion study carried
+from before the contact's force was smoothed at the cartilage's rim), a fraction of a
+degree. Then a change of a strength by 10⁻⁶ of its range can move a compared value by
+several noise σ (measured, seed 3's thigh-calf case: χ² 404, 510 or 562 on 63 values for
+changes of the scale below 2·10⁻⁶ of its range, 678 within 10⁻⁴), a fit stops where such a
+jump looks like a minimum (there: at χ² 890, where the true strengths give 254 and a point
+between the two 48), and the finite-difference Jacobian, taken across jumps, makes its
+intervals far too narrow. At the default 0.01 N the same study resolves every channel to
+0.002 × noise and the same fit holds the truth in its intervals (seed 4).
 
 The check: each fit trial's baseline again at ``FACTOR`` × its knee's tolerance. Both runs
 are equilibria within tolerance, so what parts them is the solver's resolution, not
