@@ -30,6 +30,12 @@ The method, in the order it runs (every model evaluation through the log and the
    rounds at most: the linear screen at strength zero ranks a cause that acts only past a
    threshold below its first-order mimics (measured, seed 2: a thigh-calf contact ninth,
    behind the PFL's and MPFL's variants, whose best fit left 15 × noise).
+   If the best still leaves more than noise, the ``GLOBAL`` best by AIC are fitted again
+   from the best point of a scrambled Sobol design over their ranges (``fitting.design``,
+   8 points per strength): where the knee jumps between two equilibria of a hold as a
+   strength moves, the finite differences see the jump and the fit stops short of the
+   valley (measured, seed 2: a thigh-calf contact stopped at 8.2 × noise on a 140° posterior
+   drawer; from the design, 0.62 × noise, 58 evaluations more).
    A second cause is added only when, on what the first leaves, its score test passes the
    same corrected level and the joint fit lowers the AIC.
 4. **Ambiguity.** A candidate whose fit explains the data as well as the best (Δχ², over the
@@ -74,7 +80,7 @@ from .diagnosis_statistics import (
     gain,
     score_test,
 )
-from .fitting import Fit, Problem, fit
+from .fitting import Fit, Problem, design, fit
 from .pool import make_pool
 from .scenario import load_scenario
 from .separating import difference, gain_trial, menu, telling
@@ -87,6 +93,9 @@ STEP = 0.1
 FITTED = 4
 #: rounds of FITTED more candidates while the best fit is beyond noise
 WIDEN = 1
+#: the best fits (by AIC) started again from a space-filling design while the best of
+#: them leaves more than noise (``fitting.design``)
+GLOBAL = 2
 #: of the fitted candidates, at most this many on one structure (``_diverse``)
 PER_STRUCTURE = 2
 EXPLAINED = 0.5
@@ -387,7 +396,29 @@ class Diagnoser:
                 break
             fits += fit([[s] for s in order[k * FITTED:(k + 1) * FITTED]], r0,
                         self.problem, self._fit_runs)
-        return sorted(fits, key=lambda f: f.aic)
+        fits = sorted(fits, key=lambda f: f.aic)
+        if fits and not self._within_noise(fits[0].chi2, fits[0].k):
+            fits = self.fit_global(fits, r0)
+        return fits
+
+    def fit_global(self, fits: Sequence[Fit], r0: np.ndarray) -> list[Fit]:
+        """The ``GLOBAL`` best fits again, each from the best point of a space-filling design
+        over its strengths (``fitting.design``); a refit replaces its fit where its χ² is
+        lower. Best AIC first."""
+        top = list(fits[:GLOBAL])
+        groups = [[self._by_id[f.candidate.id]] for f in top]
+        starts, spent = design(groups, self.problem, self._fit_runs)
+        again = {f.candidate.id: f for f in fit(groups, r0, self.problem, self._fit_runs,
+                                                 starts=starts)}
+        out = list(fits)
+        for i, (old, cost) in enumerate(zip(top, spent)):
+            new = again.get(old.candidate.id)
+            if new is not None and new.chi2 < old.chi2:
+                new.evaluations += old.evaluations + cost
+                out[i] = new
+            else:
+                old.evaluations += cost + (new.evaluations if new is not None else 0)
+        return sorted(out, key=lambda f: f.aic)
 
     def _within_noise(self, chi2: float, k: int) -> bool:
         """χ² of the fit trials with k strengths fitted is not beyond the χ²(N − k) upper

@@ -1,6 +1,7 @@
 """Fitting candidates to a study's fit trials: the stacked residual (``Problem``), a fitted
-cause (``Fit``) and the bounded Levenberg-Marquardt that finds it (``fit``), its finite
-differences run as batches through the diagnosis's evaluator.
+cause (``Fit``), the bounded Levenberg-Marquardt that finds it (``fit``), its finite
+differences run as batches through the diagnosis's evaluator, and the space-filling design
+a fit left beyond noise starts again from (``design``).
 """
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
+from scipy.stats import qmc
 
 from .candidates import Candidate
 from .diagnosis_statistics import Score
@@ -20,6 +22,9 @@ ITERATIONS = 16
 #: the misfit along a correlated pair (a thigh-calf scale and onset), large against the
 #: quasi-static solver's own noise (its tolerance moves a value by micrometres)
 FD_STEP = 0.005
+#: points of the global stage per strength fitted, rounded up to a power of two (where a
+#: scrambled Sobol sequence is balanced): one in each eighth of a one-strength range
+DESIGN_PER_STRENGTH = 8
 
 
 @dataclass
@@ -95,24 +100,67 @@ def _starts(G: np.ndarray, r0: np.ndarray, lo: np.ndarray, hi: np.ndarray
     return starts
 
 
+def design(groups: Sequence[Sequence[Score]], problem: Problem, run: Callable[[list], list]
+           ) -> tuple[list[list[np.ndarray]], list[int]]:
+    """The global stage: each group's strengths at the points of a scrambled Sobol design
+    over their ranges (``DESIGN_PER_STRENGTH`` per strength, all groups in one batch); per
+    group, the point of least χ² as a start for ``fit`` (none if every point failed), and
+    the evaluations spent. Levenberg-Marquardt follows a valley only while the misfit is
+    smooth; where the knee jumps between two equilibria of a hold as a strength moves, its
+    finite differences see the jump and the fit stops short of the valley (measured: a
+    thigh-calf contact's onset 0.1 deg apart flips a 140 deg posterior drawer)."""
+    P = problem
+    points, settings = [], []
+    for group in groups:
+        names, lo, hi = _names(group)
+        m = math.ceil(math.log2(DESIGN_PER_STRENGTH * len(names)))
+        # seeded so a resumed diagnosis asks for the same points and reads them from its log
+        u = qmc.Sobol(len(names), scramble=True, seed=0).random_base2(m)
+        X = qmc.scale(u, lo, hi)
+        points.append(X)
+        settings += [_setting(names, x) for x in X]
+    runs = run(settings)
+    starts, spent, pos = [], [], 0
+    for X in points:
+        chunk, pos = runs[pos:pos + len(X)], pos + len(X)
+        chi2 = [math.inf if isinstance(r, str) else _chi2(P.residual(r)) for r in chunk]
+        best = int(np.argmin(chi2))
+        starts.append([X[best].copy()] if math.isfinite(chi2[best]) else [])
+        spent.append(len(X))
+    return starts, spent
+
+
+def _chi2(residual: np.ndarray) -> float:
+    return float(residual @ residual)
+
+
+def _names(group: Sequence[Score]) -> tuple[list, np.ndarray, np.ndarray]:
+    names = [(s.candidate, st) for s in group for st in s.candidate.strengths]
+    lo = np.array([st.range[0] for _, st in names])
+    hi = np.array([st.range[1] for _, st in names])
+    return names, lo, hi
+
+
 def fit(groups: Sequence[Sequence[Score]], r0: np.ndarray, problem: Problem,
-        run: Callable[[list], list]) -> list[Fit]:
+        run: Callable[[list], list], starts: Sequence[Sequence[np.ndarray]] | None = None
+        ) -> list[Fit]:
     """Bounded Levenberg-Marquardt on each group of candidates (one or two; their score
     tests give the signatures ``G``), the groups in lockstep so each iteration's
     finite-difference columns run as one batch: ``run(settings)`` evaluates a list of
     settings (each a list of (candidate, values)) on the fit trials, one run list per
-    setting or the error text."""
+    setting or the error text. Each group starts from ``_starts``, or from its list in
+    ``starts``; its best end is its fit (a group whose every start failed has none)."""
     P = problem
     states = []
-    for group in groups:
-        cands = [s.candidate for s in group]
-        names = [(c, st) for c in cands for st in c.strengths]
-        lo = np.array([st.range[0] for _, st in names])
-        hi = np.array([st.range[1] for _, st in names])
-        G = np.column_stack([s.G for s in group])
-        states += [{"names": names, "lo": lo, "hi": hi, "x": x0, "lam": 1e-3,
-                    "chi2": math.inf, "J": None, "res": None, "evals": 0, "done": False}
-                   for x0 in _starts(G, r0, lo, hi)]
+    for gi, group in enumerate(groups):
+        names, lo, hi = _names(group)
+        if starts is None:
+            x0s = _starts(np.column_stack([s.G for s in group]), r0, lo, hi)
+        else:
+            x0s = starts[gi]
+        states += [{"group": gi, "names": names, "lo": lo, "hi": hi, "x": np.array(x0, float),
+                    "lam": 1e-3, "chi2": math.inf, "J": None, "res": None, "evals": 0,
+                    "done": False} for x0 in x0s]
     for _ in range(ITERATIONS):
         live = [s for s in states if not s["done"]]
         if not live:
@@ -154,10 +202,11 @@ def fit(groups: Sequence[Sequence[Score]], r0: np.ndarray, problem: Problem,
                 s["done"] = True
     fits = []
     for gi, group in enumerate(groups):
-        pair = [s for s in states[2 * gi:2 * gi + 2] if s["J"] is not None]
-        if not pair:
+        mine = [s for s in states if s["group"] == gi]
+        ended = [s for s in mine if s["J"] is not None]
+        if not ended:
             continue
-        s = min(pair, key=lambda s: s["chi2"])
+        s = min(ended, key=lambda s: s["chi2"])
         x = s["prev"]
         values: dict[str, dict[str, float]] = {}
         for (c, st), v in zip(s["names"], x):
@@ -165,7 +214,7 @@ def fit(groups: Sequence[Sequence[Score]], r0: np.ndarray, problem: Problem,
         cand = group[-1].candidate       # a joint fit: the cause it adds to the first
         k = len(cand.strengths)
         fits.append(Fit(cand, values[cand.id], s["chi2"], s["J"], s["res"],
-                        sum(p["evals"] for p in pair), column=len(x) - k,
+                        sum(p["evals"] for p in mine), column=len(x) - k,
                         values_by_id=values))
     return fits
 

@@ -251,16 +251,20 @@ def test_the_next_of_the_ranking_are_fitted_while_the_best_leaves_more_than_nois
               if c.family in ("reference_strain", "loss")][:12]
     n = 100
 
-    def fake_fit(groups, r0, problem, run):     # every fit leaves `left` x noise (RMS)
+    def fake_fit(groups, r0, problem, run, starts=None):   # every fit leaves `left` x noise
         return [Fit(g[0].candidate, {}, left ** 2 * n, None, None, 0) for g in groups]
 
+    started_again = []
     monkeypatch.setattr(D, "fit", fake_fit)
+    monkeypatch.setattr(D.Diagnoser, "fit_global",
+                        lambda self, fits, r0: started_again.append(len(fits)) or fits)
     diagnoser = D.Diagnoser.__new__(D.Diagnoser)
     diagnoser.problem = SimpleNamespace(n=n)
     fits = diagnoser.fit_ranked(ranked, np.zeros(n))
     assert len(fits) == fitted
     assert [f.candidate.id for f in fits] == [
         s.candidate.id for s in D._diverse(ranked, len(ranked))][:fitted]
+    assert started_again == ([fitted] if left > 1.5 else [])
 
 
 def test_a_strength_at_its_range_bound_is_flagged():
@@ -420,3 +424,56 @@ def test_a_second_cause_is_added_only_when_what_the_first_leaves_holds_it(monkey
     assert second.values["slope"] == pytest.approx(slope, rel=1e-3)
     assert best.values == pytest.approx({"amplitude": 0.8, "rate": 2.0}, rel=1e-3)
     assert best.jacobian is second.jacobian and best.column == 0
+
+
+def _tone(pitch: float):
+    """y = sin(2π·pitch·t) at σ = 0.01, pitch in [0, 4]: a misfit with a minimum in each
+    period, where Levenberg-Marquardt from the linear start stops in the wrong one."""
+    from types import SimpleNamespace as NS
+
+    from orchestrator.diagnosis_statistics import Score
+    t = np.linspace(0.0, 1.0, 60)
+    sigma = 0.01
+    tone = NS(id="tone", target="tone", strengths=[NS(name="pitch", range=(0.0, 4.0))])
+
+    def model(setting):
+        return sum((np.sin(2 * np.pi * v["pitch"] * t) for _, v in setting), 0 * t)
+
+    y = model([(tone, {"pitch": pitch})])
+    problem = NS(n=t.size, s=np.full(t.size, sigma), vector=lambda runs: runs[0],
+                 residual=lambda runs: (y - runs[0]) / sigma)
+    score = Score(tone, (2 * np.pi * t)[:, None] / sigma)
+    score.p_adjusted = 0.0
+    calls = []
+
+    def run(settings):
+        calls.append(len(settings))
+        return [[model(s)] for s in settings]
+    return NS(n=t.size, problem=problem, score=score, r0=y / sigma, run=run, calls=calls)
+
+
+def test_a_fit_left_beyond_noise_starts_again_from_a_space_filling_design(monkeypatch):
+    from orchestrator import diagnose as D
+    from orchestrator.fitting import DESIGN_PER_STRENGTH, fit
+    a = _tone(3.1)
+    stuck = fit([[a.score]], a.r0, a.problem, a.run)[0]
+    assert stuck.chi2 > 100 * a.n                     # the premise: a wrong minimum
+    diagnoser = D.Diagnoser.__new__(D.Diagnoser)
+    diagnoser.problem, diagnoser._by_id = a.problem, {"tone": a.score}
+    monkeypatch.setattr(D.Diagnoser, "_fit_runs", lambda self, settings: a.run(settings))
+    a.calls.clear()
+    best, = diagnoser.fit_ranked([a.score], a.r0)
+    # to the fit's own tolerance: a step under 1e-3 of the range ends it
+    assert best.values["pitch"] == pytest.approx(3.1, abs=4e-3)
+    assert best.chi2 < 0.5 * a.n < stuck.chi2              # within noise
+    # the two starts, then the design's points in one batch, then one start from its best
+    design_batch = a.calls.index(DESIGN_PER_STRENGTH)
+    assert a.calls[:design_batch] == [4] * design_batch and set(a.calls[design_batch + 1:]) == {2}
+    assert best.evaluations == sum(a.calls)
+    # a fit within noise is not started again
+    b = _tone(0.3)
+    diagnoser.problem, diagnoser._by_id = b.problem, {"tone": b.score}
+    monkeypatch.setattr(D.Diagnoser, "_fit_runs", lambda self, settings: b.run(settings))
+    near, = diagnoser.fit_ranked([b.score], b.r0)
+    assert near.values["pitch"] == pytest.approx(0.3, abs=4e-3)
+    assert DESIGN_PER_STRENGTH not in b.calls
