@@ -37,7 +37,10 @@ The method, in the order it runs (every model evaluation through the log and the
    valley (measured, seed 2: a thigh-calf contact stopped at 8.2 × noise on a 140° posterior
    drawer; from the design, 0.62 × noise, 58 evaluations more).
    A second cause is added only when, on what the first leaves, its score test passes the
-   same corrected level and the joint fit lowers the AIC.
+   same corrected level and the joint fit lowers the AIC. The causes' 95 % intervals come
+   from the fit's Jacobian and are checked on the misfit at their ends (``interval_check``,
+   two runs a strength): where χ² there is not about the 3.84 φ expected, the report says
+   the misfit does not bear them out.
 4. **Ambiguity.** A candidate whose fit explains the data as well as the best (Δχ², over the
    residual variance factor, below the χ²(1) 95 % quantile) makes the verdict ``ambiguous``:
    no guess between them; the report names the held-out trial whose predictions of the two
@@ -80,7 +83,8 @@ from .diagnosis_statistics import (
     gain,
     score_test,
 )
-from .fitting import Fit, Problem, design, fit
+from .fitting import Fit, Problem, design, fit, setting
+from .interval_check import check, joint
 from .pool import make_pool
 from .scenario import load_scenario
 from .separating import difference, gain_trial, menu, telling
@@ -137,6 +141,8 @@ class Diagnosis:
     batches: list[tuple[float, list[float]]] = field(default_factory=list)
     #: per fit trial, the quasi-static solver's resolution (``solver_resolution``)
     solver_resolution: dict[str, Any] = field(default_factory=dict)
+    #: per cause, per strength: its interval checked on the misfit (``interval_check``)
+    interval_check: dict[str, dict[str, Any]] = field(default_factory=dict)
 
 
 class Evaluator:
@@ -289,6 +295,7 @@ class Diagnoser:
         phi = 1.0
         ambiguous: list[str] = []
         separating: dict[str, Any] = {}
+        intervals: dict[str, dict[str, Any]] = {}
         if significant:
             fits = self.fit_ranked(significant, r0)
         if not fits:
@@ -310,6 +317,7 @@ class Diagnoser:
             for sc in scores:
                 if sc.candidate.id != best.candidate.id:
                     sc.collinearity = collinearity(self._score(best), sc)
+            intervals = self.check_intervals(causes, phi)
             excess = chi0 - P.n
             explained = (chi0 - final.chi2) / excess if excess > 0 else 1.0
             if explained < EXPLAINED:
@@ -349,7 +357,31 @@ class Diagnoser:
             time_limits={m.name: m.time_limit for m in [*self.fit_models,
                                                          *self.holdout_models]},
             holdout_proposal=proposal, batches=self.ev.batches,
-            solver_resolution=resolution)
+            solver_resolution=resolution, interval_check=intervals)
+
+    def check_intervals(self, causes: Sequence[Fit], phi: float) -> dict[str, dict[str, Any]]:
+        """The causes' intervals checked on the misfit at their ends (``interval_check``),
+        the runs in one batch; per cause id, per strength."""
+        names, values, lo, hi = joint(causes)
+        J = causes[0].jacobian
+        if J is None or J.shape[1] != values.size:
+            return {}
+        try:
+            cov = phi * np.linalg.inv(J.T @ J)
+        except np.linalg.LinAlgError:
+            return {}
+
+        def evaluate(points: list[np.ndarray]) -> list[float]:
+            out = []
+            for run in self._fit_runs([setting(names, p) for p in points]):
+                res = None if isinstance(run, str) else self.problem.residual(run)
+                out.append(math.inf if res is None else float(res @ res))
+            return out
+        rows = check(values, cov, lo, hi, causes[-1].chi2, phi, evaluate)
+        out: dict[str, dict[str, Any]] = {}
+        for (c, st), row in zip(names, rows):
+            out.setdefault(c.id, {})[st.name] = row
+        return out
 
     def resolution(self, base: Sequence[dict[str, np.ndarray]]) -> dict[str, Any]:
         """The quasi-static solver's resolution on each fit trial against its noise

@@ -13,6 +13,7 @@ import numpy as np
 import yaml
 
 from .diagnosis_statistics import beyond_noise
+from .interval_check import FACTOR as FACTOR_CHECK
 from .labels import display_unit
 from .solver_resolution import FACTOR, limiting
 from .trial_model import TrialModel
@@ -51,7 +52,8 @@ def _separation(entry: dict[str, Any]) -> str:
     return "; ".join(parts) + "."
 
 
-def _parameters(fit: "Fit", phi: float) -> dict[str, Any]:
+def _parameters(fit: "Fit", phi: float, checked: dict[str, Any] | None = None
+                ) -> dict[str, Any]:
     out = {}
     cov = fit.covariance(phi)
     for j, s in enumerate(fit.candidate.strengths):
@@ -61,8 +63,36 @@ def _parameters(fit: "Fit", phi: float) -> dict[str, Any]:
         out[s.name] = {"value": value, "unit": s.unit,
                        "ci95": [max(lo, value - half), min(hi, value + half)],
                        "range": [lo, hi],
-                       "at_bound": bool(min(value - lo, hi - value) <= AT_BOUND * (hi - lo))}
+                       "at_bound": bool(min(value - lo, hi - value) <= AT_BOUND * (hi - lo)),
+                       "ci95_check": (checked or {}).get(s.name)}
     return out
+
+
+def _interval_lines(causes: Sequence[dict[str, Any]]) -> list[str]:
+    """What the check of the intervals on the misfit (``interval_check``) found."""
+    rows = [(c["id"], k, v["ci95_check"]) for c in causes
+            for k, v in c["parameters"].items() if v.get("ci95_check")]
+    if not rows:
+        return []
+
+    def ends(chk: dict[str, Any]) -> str:
+        return " and ".join("failed" if d is None else f"{d:.1f}" for d in chk["delta_chi2"])
+    off = [r for r in rows if not r[2]["holds"]]
+    if not off:
+        return [f"\nChecked on the misfit: at every interval's ends χ² rises by about the "
+                f"{rows[0][2]['expected']:.2f} expected (within × {FACTOR_CHECK:g}), so the "
+                "misfit is quadratic there and the intervals stand."]
+    text = "; ".join(f"{cid} {k}: Δχ² {ends(chk)}" for cid, k, chk in off)
+    lines = [f"\n**Intervals the misfit does not bear out**: {text} at the two ends, where "
+             f"{off[0][2]['expected']:.2f} is expected. The response is not smooth there "
+             "(the knee jumping between two equilibria of a hold, or a run that failed), "
+             "so the Jacobian's slopes are not the misfit's and the true value can lie "
+             "outside; a profile of the misfit over that strength would tell."]
+    better = [f"{cid} {k}" for cid, k, chk in off if chk["better"]]
+    if better:
+        lines.append(f"An end of {', '.join(better)} fits better than the fit itself: the "
+                     "fit stopped short of the misfit's least.")
+    return lines
 
 
 def _addition(p: dict[str, Any]) -> str:
@@ -122,7 +152,8 @@ def as_json(d: "Diagnosis", solver_overrides: Sequence[str]) -> dict[str, Any]:
     return {
         "verdict": d.verdict,
         "causes": [{"id": c.candidate.id, "family": c.candidate.family,
-                    "target": c.candidate.target, "parameters": _parameters(c, d.phi)}
+                    "target": c.candidate.target,
+                    "parameters": _parameters(c, d.phi, d.interval_check.get(c.candidate.id))}
                    for c in d.causes],
         "ambiguous_with": d.ambiguous_with,
         "separating_trials": d.separating,
@@ -178,6 +209,7 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
         lines.append(f"\nIntervals from the fit's Jacobian, × √{d.phi:.2f} (the residual "
                      "variance factor, at least 1); they do not hold the model's own error "
                      "(its solver's, its geometry's), which can move a value by more.")
+        lines += _interval_lines(doc["causes"])
         if doc["fit"]["misfit_left"]:
             lines.append(f"\nWith the cause, the fit still leaves "
                          f"{d.fit_residuals['rms_normalized_after']:.2f} × noise, beyond "

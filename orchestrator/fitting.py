@@ -118,7 +118,7 @@ def design(groups: Sequence[Sequence[Score]], problem: Problem, run: Callable[[l
         u = qmc.Sobol(len(names), scramble=True, seed=0).random_base2(m)
         X = qmc.scale(u, lo, hi)
         points.append(X)
-        settings += [_setting(names, x) for x in X]
+        settings += [setting(names, x) for x in X]
     runs = run(settings)
     starts, spent, pos = [], [], 0
     for X in points:
@@ -170,7 +170,7 @@ def fit(groups: Sequence[Sequence[Score]], r0: np.ndarray, problem: Problem,
         for s in live:
             pts = [s["x"]] + [s["x"] + np.eye(len(s["x"]))[j] * _h(s, j)
                               for j in range(len(s["x"]))]
-            settings += [_setting(s["names"], pt) for pt in pts]
+            settings += [setting(s["names"], pt) for pt in pts]
         runs = run(settings)
         pos = 0
         for s in live:
@@ -233,8 +233,9 @@ def _h(s: dict, j: int) -> float:
     return -h if s["x"][j] + h > s["hi"][j] else h
 
 
-def _setting(names: Sequence[tuple[Candidate, Any]], x: np.ndarray
-             ) -> list[tuple[Candidate, dict]]:
+def setting(names: Sequence[tuple[Candidate, Any]], x: np.ndarray
+            ) -> list[tuple[Candidate, dict]]:
+    """The (candidate, values) list that switches ``names`` on at the strengths ``x``."""
     out: dict[str, tuple[Candidate, dict]] = {}
     for (c, st), v in zip(names, x):
         out.setdefault(c.id, (c, {}))[1][st.name] = float(v)

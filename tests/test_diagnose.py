@@ -56,6 +56,11 @@ def test_a_torn_acl_is_named_sized_and_gains_on_the_holdout(tmp_path, monkeypatc
     assert cause["id"] == "loss:ACL"
     lo, hi = cause["parameters"]["fraction"]["ci95"]
     assert abs(cause["parameters"]["fraction"]["value"] - 0.6) < 0.05
+    # laxity is smooth in a ligament's loss: the misfit bears its interval out
+    checked = cause["parameters"]["fraction"]["ci95_check"]
+    assert checked["holds"] and not checked["better"]
+    assert all(0.5 * checked["expected"] < d < 2 * checked["expected"]
+               for d in checked["delta_chi2"])
     assert doc["fit"]["rms_normalized_after"] < 0.2 * doc["fit"]["rms_normalized_before"]
     assert doc["holdout"]["informative"]
     assert doc["holdout"]["gain"] > 0.5 and doc["holdout"]["gain_ci95"][0] > 0.0
@@ -477,3 +482,33 @@ def test_a_fit_left_beyond_noise_starts_again_from_a_space_filling_design(monkey
     near, = diagnoser.fit_ranked([b.score], b.r0)
     assert near.values["pitch"] == pytest.approx(0.3, abs=4e-3)
     assert DESIGN_PER_STRENGTH not in b.calls
+
+
+def test_an_interval_is_checked_on_the_misfit_at_its_ends():
+    from orchestrator.interval_check import check, ends
+    # a quadratic misfit of two correlated strengths: its covariance's intervals, ends on
+    # the linearized profile path, are exactly χ²(1)'s 95 % above the least
+    A = np.array([[4.0, 3.0], [3.0, 9.0]])
+    x0, lo, hi = np.array([0.3, -0.2]), np.array([-5.0, -5.0]), np.array([5.0, 5.0])
+
+    def evaluate(points, curvature=1.0):
+        return [7.0 + curvature * float((p - x0) @ A @ (p - x0)) for p in points]
+    cov = np.linalg.inv(A)
+    rows = check(x0, cov, lo, hi, 7.0, 1.0, evaluate)
+    for row in rows:
+        assert row["delta_chi2"] == pytest.approx([3.8415, 3.8415], rel=1e-4)
+        assert row["holds"] and not row["better"]
+    # the residual variance factor widens the expected rise with the interval
+    rows = check(x0, 2.0 * cov, lo, hi, 7.0, 2.0, evaluate)
+    assert [r["delta_chi2"][0] / r["expected"] for r in rows] == pytest.approx([1, 1], rel=1e-4)
+    # a misfit five times steeper than the Jacobian says (a jump within the interval), or
+    # one that falls off from the fit, is not borne out
+    steep = check(x0, cov, lo, hi, 7.0, 1.0, lambda pts: evaluate(pts, 5.0))
+    assert not any(r["holds"] for r in steep)
+    falls = check(x0, cov, lo, hi, 7.0, 1.0, lambda pts: evaluate(pts, -2.0))
+    assert all(r["better"] and not r["holds"] for r in falls)
+    # an interval cut at its range's bound: that end is where the range ends, not judged
+    (_, _, low, cut), *_ = ends(x0, cov, np.array([0.0, -5.0]), hi)
+    assert cut and low[0] == 0.0
+    one = check(x0, cov, np.array([0.0, -5.0]), hi, 7.0, 1.0, evaluate)[0]
+    assert one["cut"] == [True, False] and one["holds"]
