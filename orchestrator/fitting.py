@@ -82,6 +82,13 @@ class Problem:
     def residual(self, runs: Sequence[dict[str, np.ndarray]]) -> np.ndarray:
         return (self.y - self.vector(runs)) / self.s
 
+    def chi2(self, runs: Sequence[dict[str, np.ndarray]] | str) -> float:
+        """Σr² of one setting's runs; infinite for a setting whose run failed (its error)."""
+        if isinstance(runs, str):
+            return math.inf
+        r = self.residual(runs)
+        return float(r @ r)
+
 
 def _starts(G: np.ndarray, r0: np.ndarray, lo: np.ndarray, hi: np.ndarray
             ) -> list[np.ndarray]:
@@ -123,15 +130,11 @@ def design(groups: Sequence[Sequence[Score]], problem: Problem, run: Callable[[l
     starts, spent, pos = [], [], 0
     for X in points:
         chunk, pos = runs[pos:pos + len(X)], pos + len(X)
-        chi2 = [math.inf if isinstance(r, str) else _chi2(P.residual(r)) for r in chunk]
+        chi2 = [P.chi2(r) for r in chunk]
         best = int(np.argmin(chi2))
         starts.append([X[best].copy()] if math.isfinite(chi2[best]) else [])
         spent.append(len(X))
     return starts, spent
-
-
-def _chi2(residual: np.ndarray) -> float:
-    return float(residual @ residual)
 
 
 def _names(group: Sequence[Score]) -> tuple[list, np.ndarray, np.ndarray]:

@@ -437,6 +437,7 @@ def _tone(pitch: float):
     from types import SimpleNamespace as NS
 
     from orchestrator.diagnosis_statistics import Score
+    from orchestrator.fitting import Problem
     t = np.linspace(0.0, 1.0, 60)
     sigma = 0.01
     tone = NS(id="tone", target="tone", strengths=[NS(name="pitch", range=(0.0, 4.0))])
@@ -447,6 +448,7 @@ def _tone(pitch: float):
     y = model([(tone, {"pitch": pitch})])
     problem = NS(n=t.size, s=np.full(t.size, sigma), vector=lambda runs: runs[0],
                  residual=lambda runs: (y - runs[0]) / sigma)
+    problem.chi2 = lambda runs: Problem.chi2(problem, runs)
     score = Score(tone, (2 * np.pi * t)[:, None] / sigma)
     score.p_adjusted = 0.0
     calls = []
