@@ -84,8 +84,8 @@ from .diagnosis_statistics import (
     score_test,
 )
 from .evaluator import Evaluator
-from .fitting import Fit, Problem, design, fit, setting
-from .interval_check import check, joint
+from .fitting import Fit, Problem, design, fit, setting, strengths
+from .interval_check import check
 from .pool import make_pool
 from .scenario import load_scenario
 from .separating import difference, gain_trial, menu, telling
@@ -296,7 +296,10 @@ class Diagnoser:
     def check_intervals(self, causes: Sequence[Fit], phi: float) -> dict[str, dict[str, Any]]:
         """The causes' intervals checked on the misfit at their ends (``interval_check``),
         the runs in one batch; per cause id, per strength."""
-        names, values, lo, hi = joint(causes)
+        # the causes' strengths in their joint Jacobian's column order, first cause first
+        names, lo, hi = strengths(causes)
+        values = np.array([f.values.get(st.name, 0.0) for f in causes
+                           for st in f.candidate.strengths])
         J = causes[0].jacobian
         if J is None or J.shape[1] != values.size:
             return {}

@@ -119,7 +119,7 @@ def design(groups: Sequence[Sequence[Score]], problem: Problem, run: Callable[[l
     P = problem
     points, settings = [], []
     for group in groups:
-        names, lo, hi = _names(group)
+        names, lo, hi = strengths(group)
         m = math.ceil(math.log2(DESIGN_PER_STRENGTH * len(names)))
         # seeded so a resumed diagnosis asks for the same points and reads them from its log
         u = qmc.Sobol(len(names), scramble=True, seed=0).random_base2(m)
@@ -137,7 +137,9 @@ def design(groups: Sequence[Sequence[Score]], problem: Problem, run: Callable[[l
     return starts, spent
 
 
-def _names(group: Sequence[Score]) -> tuple[list, np.ndarray, np.ndarray]:
+def strengths(group: Sequence[Any]) -> tuple[list, np.ndarray, np.ndarray]:
+    """The (candidate, strength) pairs of a group's candidates (scores or fits: anything
+    with a ``candidate``), in the order of a fit's columns, and their ranges' bounds."""
     names = [(s.candidate, st) for s in group for st in s.candidate.strengths]
     lo = np.array([st.range[0] for _, st in names])
     hi = np.array([st.range[1] for _, st in names])
@@ -156,7 +158,7 @@ def fit(groups: Sequence[Sequence[Score]], r0: np.ndarray, problem: Problem,
     P = problem
     states = []
     for gi, group in enumerate(groups):
-        names, lo, hi = _names(group)
+        names, lo, hi = strengths(group)
         if starts is None:
             x0s = _starts(np.column_stack([s.G for s in group]), r0, lo, hi)
         else:

@@ -14,7 +14,7 @@ intervals the misfit bears out.
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Sequence
+from typing import Any, Callable
 
 import numpy as np
 from scipy import stats
@@ -25,9 +25,9 @@ FACTOR = 2.0
 
 def ends(values: np.ndarray, cov: np.ndarray, lo: np.ndarray, hi: np.ndarray
          ) -> list[tuple[int, int, np.ndarray, bool]]:
-    """(strength, side −1/+1, point, at_bound) of each end of each 95 % interval, the
-    other strengths on the linearized profile path, every strength within its range;
-    at_bound where the interval is cut at the strength's range."""
+    """(strength, side −1/+1, point, cut) of each end of each 95 % interval, the other
+    strengths on the linearized profile path, every strength within its range; cut where
+    the interval ends at the strength's range."""
     out = []
     for j in range(values.size):
         half = 1.96 * float(np.sqrt(max(cov[j, j], 0.0)))
@@ -64,14 +64,3 @@ def check(values: np.ndarray, cov: np.ndarray, lo: np.ndarray, hi: np.ndarray,
         o["holds"] = all(held)
         o["better"] = any(d is not None and d < -expected for d in o["delta_chi2"])
     return out
-
-
-def joint(causes: Sequence[Any]) -> tuple[list[tuple[Any, Any]], np.ndarray, np.ndarray,
-                                          np.ndarray]:
-    """The causes' strengths in their Jacobian's column order (the first cause's, then the
-    second's): (candidate, strength) pairs, values, lower and upper bounds."""
-    names = [(c.candidate, s) for c in causes for s in c.candidate.strengths]
-    values = np.array([c.values.get(s.name, 0.0) for c in causes for s in c.candidate.strengths])
-    lo = np.array([s.range[0] for _, s in names])
-    hi = np.array([s.range[1] for _, s in names])
-    return names, values, lo, hi
