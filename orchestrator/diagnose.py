@@ -300,12 +300,8 @@ class Diagnoser:
         names, lo, hi = strengths(causes)
         values = np.array([f.values.get(st.name, 0.0) for f in causes
                            for st in f.candidate.strengths])
-        J = causes[0].jacobian
-        if J is None or J.shape[1] != values.size:
-            return {}
-        try:
-            cov = phi * np.linalg.inv(J.T @ J)
-        except np.linalg.LinAlgError:
+        cov = causes[0].covariance(phi, whole=True)
+        if cov is None or cov.shape[0] != values.size:
             return {}
 
         def evaluate(points: list[np.ndarray]) -> list[float]:

@@ -48,10 +48,12 @@ class Fit:
     def aic(self) -> float:
         return self.chi2 + 2.0 * self.k
 
-    def covariance(self, phi: float = 1.0) -> np.ndarray | None:
+    def covariance(self, phi: float = 1.0, whole: bool = False) -> np.ndarray | None:
         """The strengths' covariance from the Gauss-Newton Jacobian (of the joint fit, if
         any), scaled by the residual variance factor ``phi`` (≥ 1: a fit left beyond noise
-        widens its intervals, as the score test's F form does); None if singular."""
+        widens its intervals, as the score test's F form does); ``whole``: over every
+        column of the Jacobian (a joint fit: both causes'), not this cause's block; None if
+        singular."""
         J = self.jacobian
         if J is None or J.shape[1] < self.column + self.k:
             return None
@@ -59,6 +61,8 @@ class Fit:
             full = phi * np.linalg.inv(J.T @ J)
         except np.linalg.LinAlgError:
             return None
+        if whole:
+            return full
         return full[self.column:self.column + self.k, self.column:self.column + self.k]
 
 
