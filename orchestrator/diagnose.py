@@ -74,6 +74,7 @@ from scipy import stats
 from units.errors import InputError
 
 from .candidates import Candidate, instance_todays, select, study_catalog, switch_on
+from .cause_intervals import Settled, settle
 from .diagnosis_statistics import (
     ALPHA,
     Score,
@@ -84,9 +85,9 @@ from .diagnosis_statistics import (
     score_test,
 )
 from .evaluator import Evaluator
-from .fitting import Fit, Problem, design, fit, setting, strengths
-from .interval_check import check
+from .fitting import Fit, Problem, design, fit
 from .pool import make_pool
+from .profile_likelihood import Profile
 from .scenario import load_scenario
 from .separating import difference, gain_trial, menu, telling
 from .solver_resolution import resolution, tighter
@@ -143,6 +144,11 @@ class Diagnosis:
     solver_resolution: dict[str, Any] = field(default_factory=dict)
     #: per cause, per strength: its interval checked on the misfit (``interval_check``)
     interval_check: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: per cause, per strength the check did not bear out: its profile
+    #: (``profile_likelihood``), whose interval replaces the Jacobian's
+    profiles: dict[str, dict[str, Profile]] = field(default_factory=dict)
+    #: (χ² of the fit, χ² of the better point its profiles found) where they found one
+    profile_moved: tuple[float, float] | None = None
 
 
 _TODAY: dict[tuple[str, str], list[tuple[str, dict[str, Any]]]] = {}
@@ -229,7 +235,7 @@ class Diagnoser:
         phi = 1.0
         ambiguous: list[str] = []
         separating: dict[str, Any] = {}
-        intervals: dict[str, dict[str, Any]] = {}
+        settled = Settled([], {}, {})
         if significant:
             fits = self.fit_ranked(significant, r0)
         if not fits:
@@ -240,7 +246,11 @@ class Diagnoser:
             second = self.second_cause(best, scores, r0)
             if second is not None:
                 causes = [best, second]
-            final = causes[-1] if len(causes) == 1 else second
+            settled = settle(causes, r0, P, self._fit_runs, self._by_id)
+            causes = settled.causes
+            if len(causes) == 1:
+                fits[0] = best = causes[0]
+            final = causes[-1]
             phi = max(1.0, final.chi2 / max(1, P.n - sum(c.k for c in causes)))
             threshold = stats.chi2.ppf(0.95, 1)
             for other in fits[1:]:
@@ -251,7 +261,6 @@ class Diagnoser:
             for sc in scores:
                 if sc.candidate.id != best.candidate.id:
                     sc.collinearity = collinearity(self._score(best), sc)
-            intervals = self.check_intervals(causes, phi)
             excess = chi0 - P.n
             explained = (chi0 - final.chi2) / excess if excess > 0 else 1.0
             if explained < EXPLAINED:
@@ -291,27 +300,8 @@ class Diagnoser:
             time_limits={m.name: m.time_limit for m in [*self.fit_models,
                                                          *self.holdout_models]},
             holdout_proposal=proposal, batches=self.ev.batches,
-            solver_resolution=resolution, interval_check=intervals)
-
-    def check_intervals(self, causes: Sequence[Fit], phi: float) -> dict[str, dict[str, Any]]:
-        """The causes' intervals checked on the misfit at their ends (``interval_check``),
-        the runs in one batch; per cause id, per strength."""
-        # the causes' strengths in their joint Jacobian's column order, first cause first
-        names, lo, hi = strengths(causes)
-        values = np.array([f.values.get(st.name, 0.0) for f in causes
-                           for st in f.candidate.strengths])
-        cov = causes[0].covariance(phi, whole=True)
-        if cov is None or cov.shape[0] != values.size:
-            return {}
-
-        def evaluate(points: list[np.ndarray]) -> list[float]:
-            return [self.problem.chi2(run)
-                    for run in self._fit_runs([setting(names, p) for p in points])]
-        rows = check(values, cov, lo, hi, causes[-1].chi2, phi, evaluate)
-        out: dict[str, dict[str, Any]] = {}
-        for (c, st), row in zip(names, rows):
-            out.setdefault(c.id, {})[st.name] = row
-        return out
+            solver_resolution=resolution, interval_check=settled.checked,
+            profiles=settled.profiled, profile_moved=settled.moved)
 
     def resolution(self, base: Sequence[dict[str, np.ndarray]]) -> dict[str, Any]:
         """The quasi-static solver's resolution on each fit trial against its noise

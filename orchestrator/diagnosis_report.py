@@ -21,6 +21,7 @@ from .trial_model import TrialModel
 if TYPE_CHECKING:
     from .diagnose import Diagnosis
     from .fitting import Fit
+    from .profile_likelihood import Profile
     from .study import Study
 
 
@@ -52,24 +53,37 @@ def _separation(entry: dict[str, Any]) -> str:
     return "; ".join(parts) + "."
 
 
-def _parameters(fit: "Fit", phi: float, checked: dict[str, Any] | None = None
-                ) -> dict[str, Any]:
+def _parameters(fit: "Fit", phi: float, checked: dict[str, Any] | None = None,
+                profiled: dict[str, "Profile"] | None = None) -> dict[str, Any]:
+    """Each strength's value and 95 % interval: its profile's where the check did not bear
+    the Jacobian's out and the profile closed it (``ci95_method``), the Jacobian's else."""
     out = {}
     cov = fit.covariance(phi)
     for j, s in enumerate(fit.candidate.strengths):
         value = fit.values.get(s.name, 0.0)
         half = 1.96 * float(np.sqrt(max(cov[j, j], 0.0))) if cov is not None else float("nan")
         lo, hi = s.range
+        jacobian = [max(lo, value - half), min(hi, value + half)]
+        prof = (profiled or {}).get(s.name)
         out[s.name] = {"value": value, "unit": s.unit,
-                       "ci95": [max(lo, value - half), min(hi, value + half)],
+                       "ci95": jacobian, "ci95_method": "jacobian",
                        "range": [lo, hi],
                        "at_bound": bool(min(value - lo, hi - value) <= AT_BOUND * (hi - lo)),
                        "ci95_check": (checked or {}).get(s.name)}
+        if prof is not None:
+            out[s.name]["profile"] = {"ci95": None if prof.ci95 is None else list(prof.ci95),
+                                      "open": list(prof.open), "level": prof.level,
+                                      "points": [list(p) for p in prof.points]}
+            if prof.ci95 is not None:
+                out[s.name].update(ci95=[max(lo, prof.ci95[0]), min(hi, prof.ci95[1])],
+                                   ci95_method="profile", ci95_jacobian=jacobian)
     return out
 
 
-def _interval_lines(causes: Sequence[dict[str, Any]]) -> list[str]:
-    """What the check of the intervals on the misfit (``interval_check``) found."""
+def _interval_lines(causes: Sequence[dict[str, Any]],
+                    moved: tuple[float, float] | None = None) -> list[str]:
+    """What the check of the intervals on the misfit (``interval_check``) found, and the
+    profiles taken where it did not bear them out (``profile_likelihood``)."""
     rows = [(c["id"], k, v["ci95_check"]) for c in causes
             for k, v in c["parameters"].items() if v.get("ci95_check")]
     if not rows:
@@ -86,13 +100,36 @@ def _interval_lines(causes: Sequence[dict[str, Any]]) -> list[str]:
     lines = [f"\n**Intervals the misfit does not bear out**: {text} at the two ends, where "
              f"{off[0][2]['expected']:.2f} is expected. The response is not smooth there "
              "(the knee jumping between two equilibria of a hold, or a run that failed), "
-             "so the Jacobian's slopes are not the misfit's and the true value can lie "
-             "outside; a profile of the misfit over that strength would tell."]
+             "so the Jacobian's slopes are not the misfit's."]
     better = [f"{cid} {k}" for cid, k, chk in off if chk["better"]]
     if better:
         lines.append(f"An end of {', '.join(better)} fits better than the fit itself: the "
                      "fit stopped short of the misfit's least.")
+    if moved is not None:
+        lines.append(f"Profiling them found a better point than the fit (χ² {moved[0]:.1f} → "
+                     f"{moved[1]:.1f}); the values above are that point's.")
+    profiled = [(c["id"], k, v) for c in causes for k, v in c["parameters"].items()
+                if v.get("profile")]
+    if profiled:
+        lines.append("Their intervals are the profile's (each strength stepped away from the "
+                     "fit, the others fitted again at every step; Raue et al. 2009): "
+                     + "; ".join(_profiled(cid, k, v) for cid, k, v in profiled) + ".")
     return lines
+
+
+def _profiled(cid: str, name: str, v: dict[str, Any]) -> str:
+    prof = v["profile"]
+    if prof["ci95"] is None:
+        return (f"{cid} {name}: its profile never came within the level of the better "
+                "point, the Jacobian's interval is kept")
+    why = {"bound": "the range's bound", "steps": "the steps' end", "failed": "a failed run"}
+    opened = [f"{side} end open at {why[o]}" for side, o in zip(("lower", "upper"),
+                                                                prof["open"]) if o]
+    jac = v.get("ci95_jacobian", v["ci95"])
+    unit = "" if v["unit"] == "1" else f" {v['unit']}"
+    return (f"{cid} {name} {v['ci95'][0]:.4g} to {v['ci95'][1]:.4g}{unit} (the "
+            f"Jacobian's {jac[0]:.4g} to {jac[1]:.4g}{'; ' if opened else ''}"
+            f"{', '.join(opened)})")
 
 
 def _addition(p: dict[str, Any]) -> str:
@@ -153,7 +190,8 @@ def as_json(d: "Diagnosis", solver_overrides: Sequence[str]) -> dict[str, Any]:
         "verdict": d.verdict,
         "causes": [{"id": c.candidate.id, "family": c.candidate.family,
                     "target": c.candidate.target,
-                    "parameters": _parameters(c, d.phi, d.interval_check.get(c.candidate.id))}
+                    "parameters": _parameters(c, d.phi, d.interval_check.get(c.candidate.id),
+                                              d.profiles.get(c.candidate.id))}
                    for c in d.causes],
         "ambiguous_with": d.ambiguous_with,
         "separating_trials": d.separating,
@@ -209,7 +247,7 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
         lines.append(f"\nIntervals from the fit's Jacobian, × √{d.phi:.2f} (the residual "
                      "variance factor, at least 1); they do not hold the model's own error "
                      "(its solver's, its geometry's), which can move a value by more.")
-        lines += _interval_lines(doc["causes"])
+        lines += _interval_lines(doc["causes"], d.profile_moved)
         if doc["fit"]["misfit_left"]:
             lines.append(f"\nWith the cause, the fit still leaves "
                          f"{d.fit_residuals['rms_normalized_after']:.2f} × noise, beyond "

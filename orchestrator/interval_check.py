@@ -8,9 +8,9 @@ model gives there; where it jumps (between two equilibria of a hold as a strengt
 the thigh–calf contact's onset in deep flexion), the finite differences take in the jumps
 and the ends can fit better than the fit or far worse (measured, seed 2 of the thigh-calf
 family: Δχ² −1.8, 25.7, 23.2 and 9.1 at the four ends where 3.84 is expected, and truth
-outside both intervals). Raue et al. 2009 take the interval from the misfit itself (the
-profile likelihood); this check costs two runs per strength, one batch, and says which
-intervals the misfit bears out.
+outside both intervals). The check costs two runs per strength, one batch, and says which
+intervals the misfit bears out; those it does not are taken from the misfit itself, by
+its profile (``profile_likelihood``, Raue et al. 2009), at some tens of runs a strength.
 """
 from __future__ import annotations
 

@@ -363,8 +363,8 @@ def _analytic(slope: float):
     from orchestrator.diagnosis_statistics import Score
     t = np.linspace(0.0, 1.0, 40)
     sigma = 0.01
-    decay = NS(id="decay", strengths=[NS(name="amplitude", range=(0.0, 2.0)),
-                                      NS(name="rate", range=(0.0, 5.0))])
+    decay = NS(id="decay", strengths=[NS(name="amplitude", range=(0.0, 2.0), unit="1"),
+                                      NS(name="rate", range=(0.0, 5.0), unit="1/s")])
     line = NS(id="line", strengths=[NS(name="slope", range=(-1.0, 1.0))])
     wave = NS(id="wave", strengths=[NS(name="size", range=(-1.0, 1.0))])
 
@@ -514,3 +514,47 @@ def test_an_interval_is_checked_on_the_misfit_at_its_ends():
     assert cut and low[0] == 0.0
     one = check(x0, cov, np.array([0.0, -5.0]), hi, 7.0, 1.0, evaluate)[0]
     assert one["cut"] == [True, False] and one["holds"]
+
+
+def test_an_interval_the_misfit_does_not_bear_out_is_profiled_and_a_better_point_taken(
+        monkeypatch):
+    from orchestrator import cause_intervals as I
+    from orchestrator.diagnosis_report import _interval_lines, _parameters
+    from orchestrator.fitting import Fit
+    a = _analytic(slope=0.0)
+    # a fit stopped short of the least (as at a jump of the knee), its amplitude flagged
+    x = {"amplitude": 0.7, "rate": 2.4}
+    runs = a.run([[(a.decay, x)]])[0]
+    r = a.problem.residual(runs)
+    h = 1e-6
+    J = np.column_stack([(r - a.problem.residual(a.run([[(a.decay, {**x, k: x[k] + h})]])[0]))
+                         / h for k in ("amplitude", "rate")])
+    stuck = Fit(a.decay, dict(x), float(r @ r), J, r, column=0, values_by_id={"decay": x})
+    flagged = {"amplitude": {"holds": False}, "rate": {"holds": True}}
+    checks = iter([{"decay": flagged}, {"decay": {**flagged, "rate": {"holds": False}}}])
+    monkeypatch.setattr(I, "check_intervals", lambda causes, phi, problem, run: next(checks))
+    settled = I.settle([stuck], a.r0, a.problem, a.run, {s.candidate.id: s for s in a.scores})
+    (cause,), checked, profiled = settled.causes, settled.checked, settled.profiled
+    # the profile found the fit short; fitted again from its best point, to the least (the
+    # data are noise-free: χ² there is 0, noise's would be 40); both intervals flagged there
+    # and profiled
+    assert settled.moved[0] == stuck.chi2 > 1e3 > 0.1 > settled.moved[1]
+    assert cause is not stuck and cause.chi2 == settled.moved[1]
+    assert cause.values == pytest.approx({"amplitude": 0.8, "rate": 2.0}, rel=1e-3)
+    assert set(profiled["decay"]) == {"amplitude", "rate"}
+    # the linearized model's intervals at the truth, which a profile of this smooth
+    # misfit reproduces
+    t = a.t
+    Jt = np.column_stack([np.exp(-2.0 * t), -0.8 * t * np.exp(-2.0 * t)]) / a.sigma
+    C = np.linalg.inv(Jt.T @ Jt)
+    params = _parameters(cause, 1.0, checked["decay"], profiled["decay"])
+    for j, name in enumerate(("amplitude", "rate")):
+        p = params[name]
+        half = 1.96 * np.sqrt(C[j, j])
+        assert p["ci95_method"] == "profile" and p["profile"]["open"] == [None, None]
+        assert p["ci95"] == pytest.approx([p["value"] - half, p["value"] + half], rel=0.01)
+    doc = [{"id": "decay", "parameters": {k: {**v, "ci95_check": {
+        "holds": k == "rate", "delta_chi2": [1.0, 30.0], "expected": 3.84, "better": False}}
+        for k, v in params.items()}}]
+    text = "\n".join(_interval_lines(doc, settled.moved))
+    assert "better point than the fit" in text and "Raue et al. 2009" in text

@@ -1,0 +1,144 @@
+"""The causes' 95 % intervals as a diagnosis settles them: from the fit's Jacobian, checked
+on the misfit at their ends (``interval_check``), and where the check does not bear one out,
+from the strength's profile (``profile_likelihood``). A profile that finds the fit short of
+the misfit's least (a point better by the level that ends an interval) starts the fit again
+from that point, whose intervals are checked and profiled in turn, ``ROUNDS`` times at most
+(measured, seed 2 of the thigh-calf family: its fit at χ² 23.4 where the truth gives 19.3,
+both intervals missing the truth and flagged; profiled and fitted again, χ² 17.4, both
+intervals holding it).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .fitting import Fit, Problem, fit, setting, strengths
+from .interval_check import check
+from .profile_likelihood import Profile, Profiles, profiles
+
+#: rounds of checking and profiling, each after a profile found the fit short of the least
+ROUNDS = 2
+
+Run = Callable[[list], list]
+
+
+@dataclass
+class Settled:
+    #: the causes, fitted again where a profile found them short of the least
+    causes: list[Fit]
+    #: per cause id, per strength: its Jacobian interval checked on the misfit
+    checked: dict[str, dict[str, Any]]
+    #: per cause id, per strength the check did not bear out: its profile
+    profiled: dict[str, dict[str, Profile]]
+    #: (χ² of the fit, χ² of the better point its profiles led to), where they found one
+    moved: tuple[float, float] | None = None
+
+
+def settle(causes: list[Fit], r0: np.ndarray, problem: Problem, run: Run,
+           by_id: dict[str, Any]) -> Settled:
+    """The causes' intervals checked and, where not borne out, profiled; ``run`` evaluates
+    settings on the fit trials (``Diagnoser._fit_runs``), ``by_id`` the candidates' scores
+    (a refit's signatures)."""
+    dof = problem.n - sum(c.k for c in causes)
+    first = causes[-1].chi2
+    out = Settled(causes, {}, {})
+    for rnd in range(1, ROUNDS + 1):
+        out.checked = check_intervals(out.causes, max(1.0, out.causes[-1].chi2 / max(1, dof)),
+                                      problem, run)
+        got = profile_intervals(out.causes, out.checked, dof, problem, run)
+        if got is None:
+            out.profiled = {}
+            break
+        names, out.profiled, last = got
+        if last.short and rnd < ROUNDS:
+            again = refit(out.causes, last, r0, problem, run, by_id)
+            if again is not None:
+                out.causes, out.moved = again, (first, again[-1].chi2)
+                continue
+        if last.short:
+            # a better point the fit could not be started from again: the values move there
+            _move(out.causes, names, last.best, last.chi2)
+            out.moved = (first, last.chi2)
+        # a point better by less than the level is as good a fit: the values stay (measured,
+        # seed 4 of the thigh-calf family: its profiles found χ² 25.4 against the fit's
+        # 25.43 at half the scale, along a valley where the data cannot tell scale from
+        # onset; the holdout gain there fell from 0.98 to 0.56)
+        break
+    return out
+
+
+def check_intervals(causes: Sequence[Fit], phi: float, problem: Problem, run: Run
+                    ) -> dict[str, dict[str, Any]]:
+    """The causes' intervals checked on the misfit at their ends (``interval_check``),
+    the runs in one batch; per cause id, per strength."""
+    # the causes' strengths in their joint Jacobian's column order, first cause first
+    names, lo, hi = strengths(causes)
+    values = _values(causes)
+    cov = causes[0].covariance(phi, whole=True)
+    if cov is None or cov.shape[0] != values.size:
+        return {}
+
+    def evaluate(points: list[np.ndarray]) -> list[float]:
+        return [problem.chi2(r) for r in run([setting(names, p) for p in points])]
+    rows = check(values, cov, lo, hi, causes[-1].chi2, phi, evaluate)
+    out: dict[str, dict[str, Any]] = {}
+    for (c, st), row in zip(names, rows):
+        out.setdefault(c.id, {})[st.name] = row
+    return out
+
+
+def profile_intervals(causes: Sequence[Fit], checked: dict[str, dict[str, Any]], dof: int,
+                      problem: Problem, run: Run
+                      ) -> tuple[list, dict[str, dict[str, Profile]], Profiles] | None:
+    """The profiles of the strengths whose interval the check did not bear out: the
+    strengths' names, the profiles per cause id and strength, and the profiles' result;
+    None where every interval held."""
+    names, lo, hi = strengths(causes)
+    which = [j for j, (c, st) in enumerate(names)
+             if not checked.get(c.id, {}).get(st.name, {"holds": True})["holds"]]
+    if not which:
+        return None
+
+    def residuals(points: list[np.ndarray]) -> list[np.ndarray | None]:
+        return [None if isinstance(r, str) else problem.residual(r)
+                for r in run([setting(names, p) for p in points])]
+    got = profiles(_values(causes), causes[0].covariance(1.0, whole=True), lo, hi,
+                   causes[-1].chi2, dof, which, residuals)
+    out: dict[str, dict[str, Profile]] = {}
+    for j, prof in got.by_strength.items():
+        c, st = names[j]
+        out.setdefault(c.id, {})[st.name] = prof
+    return names, out, got
+
+
+def refit(causes: Sequence[Fit], last: Profiles, r0: np.ndarray, problem: Problem, run: Run,
+          by_id: dict[str, Any]) -> list[Fit] | None:
+    """The causes fitted again (jointly, if two) from the profiles' best point; None where
+    that fit is not better than the point itself."""
+    group = [by_id[c.candidate.id] for c in causes]
+    again = fit([group], r0, problem, run, starts=[[last.best]])
+    if not again or again[0].chi2 > last.chi2:
+        return None
+    new = again[0]
+    new.evaluations += causes[-1].evaluations
+    if len(causes) == 1:
+        return [new]
+    best = causes[0]
+    best.values = new.values_by_id[best.candidate.id]
+    best.jacobian, best.column = new.jacobian, 0
+    return [best, new]
+
+
+def _values(causes: Sequence[Fit]) -> np.ndarray:
+    return np.array([f.values.get(st.name, 0.0) for f in causes
+                     for st in f.candidate.strengths])
+
+
+def _move(causes: Sequence[Fit], names: list, x: np.ndarray, chi2: float) -> None:
+    moved = {c.id: v for c, v in setting(names, x)}
+    for f in causes:
+        f.values = dict(moved[f.candidate.id])
+        f.values_by_id.update(moved)
+    causes[-1].chi2 = chi2
