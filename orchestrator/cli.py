@@ -323,13 +323,10 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 
 def parser() -> argparse.ArgumentParser:
-    from importlib.metadata import PackageNotFoundError, version
-
+    from .results import package_version
     from .scenario import DEFAULT_SCENARIO
-    try:
-        own_version = version("kneecosim")
-    except PackageNotFoundError:  # run from a source tree that was never installed
-        own_version = "unknown (not installed)"
+    # "not installed": run from a source tree that was never installed
+    own_version = package_version("kneecosim")
     summary, _, exit_codes = (__doc__ or "").partition("\n\n")
     p = argparse.ArgumentParser(prog="kneecosim", description=summary,
                                 epilog=" ".join(exit_codes.split()))
