@@ -73,6 +73,7 @@ def _parameters(fit: "Fit", phi: float, checked: dict[str, Any] | None = None,
         if prof is not None:
             out[s.name]["profile"] = {"ci95": None if prof.ci95 is None else list(prof.ci95),
                                       "open": list(prof.open), "level": prof.level,
+                                      "least": prof.least,
                                       "points": [list(p) for p in prof.points]}
             if prof.ci95 is not None:
                 out[s.name].update(ci95=[max(lo, prof.ci95[0]), min(hi, prof.ci95[1])],
@@ -397,12 +398,45 @@ def write_extended(d: "Diagnosis", models: Sequence[TrialModel], output: Path,
     return written
 
 
+def _profile_figure(doc: dict[str, Any], output: Path) -> list[str]:
+    """The profiles taken (``profile_likelihood``): χ²_p above the least against each
+    strength, the level that ends the interval, the profile's interval and the Jacobian's."""
+    rows = [(c["id"], k, v) for c in doc["causes"] for k, v in c["parameters"].items()
+            if v.get("profile")]
+    if not rows:
+        return []
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, axes = plt.subplots(1, len(rows), figsize=(3.6 * len(rows), 3.0), squeeze=False)
+    for ax, (cid, name, v) in zip(axes[0], rows):
+        prof = v["profile"]
+        t = [p[0] for p in prof["points"]]
+        ax.plot(t, [p[1] - prof["least"] for p in prof["points"]], "o-", ms=3,
+                label="profile")
+        ax.axhline(prof["level"], color="0.5", lw=0.8, label="level")
+        for i, edge in enumerate(v.get("ci95_jacobian", [])):
+            ax.axvline(edge, color="C1", ls="--", lw=0.8, label="Jacobian's 95 %" * (i == 0))
+        for i, edge in enumerate(prof["ci95"] or []):
+            ax.axvline(edge, color="C0", lw=0.8, label="profile's 95 %" * (i == 0))
+        ax.axvline(v["value"], color="k", lw=0.6, ls=":", label="value")
+        ax.set_xlabel(f"{name} [{v['unit']}]", fontsize=8)
+        ax.set_title(cid, fontsize=8)
+    axes[0, 0].set_ylabel("χ² − least", fontsize=8)
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(output / "profiles.png", dpi=90)
+    plt.close(fig)
+    return ["profiles.png"]
+
+
 def write(d: "Diagnosis", study: "Study", models: Sequence[TrialModel], output: Path,
           solver_overrides: Sequence[str], before: dict[str, Any] | None = None,
           after: dict[str, Any] | None = None) -> dict[str, Any]:
     output.mkdir(parents=True, exist_ok=True)
     doc = as_json(d, solver_overrides)
     figures = _figures(d, models, output, before or {}, after or {})
+    figures += _profile_figure(doc, output)
     if d.causes:
         write_extended(d, models, output, solver_overrides)
     (output / "diagnosis.json").write_text(json.dumps(doc, indent=2) + "\n")

@@ -55,6 +55,8 @@ class Profile:
     ci95: tuple[float, float] | None
     open: tuple[str | None, str | None]
     level: float
+    #: the least χ² the interval is measured from (of every profile taken with this one)
+    least: float
 
 
 @dataclass
@@ -226,7 +228,8 @@ def _interval(j: int, v0: float, c0: float, left: tuple, right: tuple, least: fl
     cut = least + level
     i = int(np.argmin(cs))
     if cs[i] > cut:
-        return Profile(j, [(float(t), float(c)) for t, c in pts], None, (None, None), level)
+        return Profile(j, [(float(t), float(c)) for t, c in pts], None, (None, None), level,
+                       least)
     a = i
     while a > 0 and cs[a - 1] <= cut:
         a -= 1
@@ -239,7 +242,7 @@ def _interval(j: int, v0: float, c0: float, left: tuple, right: tuple, least: fl
     open_lo = (left[1] or "steps") if a == 0 else None
     open_hi = (right[1] or "steps") if b == len(ts) - 1 else None
     return Profile(j, [(float(t), float(c)) for t, c in pts], (float(lo_end), float(hi_end)),
-                   (open_lo, open_hi), level)
+                   (open_lo, open_hi), level, least)
 
 
 def _cross(t0: float, c0: float, t1: float, c1: float, least: float, level: float

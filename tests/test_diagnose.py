@@ -517,9 +517,9 @@ def test_an_interval_is_checked_on_the_misfit_at_its_ends():
 
 
 def test_an_interval_the_misfit_does_not_bear_out_is_profiled_and_a_better_point_taken(
-        monkeypatch):
+        monkeypatch, tmp_path):
     from orchestrator import cause_intervals as I
-    from orchestrator.diagnosis_report import _interval_lines, _parameters
+    from orchestrator.diagnosis_report import _interval_lines, _parameters, _profile_figure
     from orchestrator.fitting import Fit
     a = _analytic(slope=0.0)
     # a fit stopped short of the least (as at a jump of the knee), its amplitude flagged
@@ -558,3 +558,5 @@ def test_an_interval_the_misfit_does_not_bear_out_is_profiled_and_a_better_point
         for k, v in params.items()}}]
     text = "\n".join(_interval_lines(doc, settled.moved))
     assert "better point than the fit" in text and "Raue et al. 2009" in text
+    assert _profile_figure({"causes": doc}, tmp_path) == ["profiles.png"]
+    assert (tmp_path / "profiles.png").stat().st_size > 0
