@@ -45,7 +45,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.tables import read_sto
+from orchestrator.table_files import read_sto
 from units.musculoskeletal.muscles import MillardParameters
 from units.musculoskeletal.static_optimization import (DEFAULT_RESERVES, Reserve,
                                                        reserves_from_spec, reserves_to_spec)

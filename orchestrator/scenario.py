@@ -387,7 +387,8 @@ TABLE_IMPORTERS = {"grand_challenge_gait": _grand_challenge_gait}
 def make_table(name: str, spec: dict[str, Any]) -> Any:
     import numpy as np
 
-    from .tables import RawTable, Table, read_table
+    from .table_files import RawTable, read_table
+    from .tables import Table
     if "importer" in spec:
         raw = TABLE_IMPORTERS[spec["importer"]](spec)
     elif "file" in spec:

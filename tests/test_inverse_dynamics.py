@@ -21,7 +21,7 @@ from conftest import require_files, shared_data
 from orchestrator.importers.osim_model import OsimError, read_osim_model
 from orchestrator.importers.osim_motion import (MotionError, read_external_loads,
                                                 read_osim_motion)
-from orchestrator.tables import read_sto
+from orchestrator.table_files import read_sto
 from test_musculoskeletal_model import SYNTHETIC_OSIM
 from units.musculoskeletal import filtering
 from units.musculoskeletal.dynamics import (ExternalLoad, inverse_dynamics,

@@ -286,7 +286,7 @@ def test_knee_crossing_muscles(dm: KneeModel) -> None:
 
 def _gait():
     _require(GAIT)
-    from orchestrator.tables import read_sto
+    from orchestrator.table_files import read_sto
     return read_sto(GAIT)
 
 

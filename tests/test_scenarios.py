@@ -328,7 +328,7 @@ def test_opensim_motion_file_drives_an_input_in_si(tmp_path):
     """subject01_walk_IK.mot (inDegrees=yes) as a scenario table: the knee angle arrives at
     a rad input converted from degrees, at the file's own values at its sample times."""
     from conftest import shared_data
-    from orchestrator.tables import read_table
+    from orchestrator.table_files import read_table
     mot = shared_data() / "gait10dof18musc" / "subject01_walk_IK.mot"
     if not mot.exists():
         pytest.skip(f"shared data absent: {mot}")

@@ -337,7 +337,7 @@ def test_reserve_spec_round_trip() -> None:
 def test_cli_writes_results_a_scenario_reader_takes_and_opensim_sto(tmp_path, capsys):
     from orchestrator.cli import main
     from orchestrator.results import read_results
-    from orchestrator.tables import read_sto
+    from orchestrator.table_files import read_sto
     model, motion, loads, _ = _gait_files()
     out = tmp_path / "walk.h5"
     code = main(["static-optimization", str(model), "--motion", str(motion), "--loads",

@@ -15,8 +15,16 @@ import h5py
 import numpy as np
 import pytest
 
-from orchestrator.tables import (EXTRAPOLATIONS, INTERPOLATIONS, RawTable, Table, TableError,
-                                 read_csv, read_hdf5, read_sto, read_table, read_trc)
+from orchestrator.table_files import (
+    RawTable,
+    TableError,
+    read_csv,
+    read_hdf5,
+    read_sto,
+    read_table,
+    read_trc,
+)
+from orchestrator.tables import EXTRAPOLATIONS, INTERPOLATIONS, Table
 
 
 def _shared_data() -> Path:

@@ -858,7 +858,7 @@ def grand_challenge_gait_table(gait: Path, osim: Path, cycle_duration: float,
     ``grand_challenge_gait_pose`` and DM.osim's implant frames (evidence there)."""
     from units.knee.kinematics import tf_coordinates
 
-    from ..tables import RawTable, read_sto
+    from ..table_files import RawTable, read_sto
     if not cycle_duration > 0.0:
         raise InputError(f"{gait.name}: cycle_duration must be positive, got {cycle_duration}")
     raw = read_sto(gait)

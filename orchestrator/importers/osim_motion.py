@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from orchestrator.importers.osim_model import XmlDocument
-from orchestrator.tables import RawTable, read_sto
+from orchestrator.table_files import RawTable, read_sto
 from units.errors import InputError
 from units.musculoskeletal.dynamics import ExternalLoad
 from units.musculoskeletal.model import GROUND, MusculoskeletalModel
