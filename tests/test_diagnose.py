@@ -560,3 +560,28 @@ def test_an_interval_the_misfit_does_not_bear_out_is_profiled_and_a_better_point
     assert "better point than the fit" in text and "Raue et al. 2009" in text
     assert _profile_figure({"causes": doc}, tmp_path) == ["profiles.png"]
     assert (tmp_path / "profiles.png").stat().st_size > 0
+
+
+def test_a_joint_fit_of_two_causes_is_profiled_over_both_causes_strengths(monkeypatch):
+    from orchestrator import cause_intervals as I
+    from orchestrator.fitting import fit
+    a = _analytic(slope=-0.3)
+    best, = fit([a.scores[:1]], a.r0, a.problem, a.run)
+    joint, = fit([a.scores[:2]], a.r0, a.problem, a.run)
+    best.values, best.jacobian, best.column = joint.values_by_id["decay"], joint.jacobian, 0
+    # the slope flagged: its profile is taken with the decay's two strengths refitted
+    flagged = {"decay": {"amplitude": {"holds": True}, "rate": {"holds": True}},
+               "line": {"slope": {"holds": False}}}
+    monkeypatch.setattr(I, "check_intervals", lambda causes, phi, problem, run: flagged)
+    settled = I.settle([best, joint], a.r0, a.problem, a.run,
+                       {s.candidate.id: s for s in a.scores})
+    assert settled.moved is None and settled.causes == [best, joint]
+    assert set(settled.profiled) == {"line"}
+    prof = settled.profiled["line"]["slope"]
+    # the linearized model's interval of the slope, the decay's strengths free
+    t, A, k = a.t, a.truth["amplitude"], a.truth["rate"]
+    J = np.column_stack([np.exp(-k * t), -A * t * np.exp(-k * t), t]) / a.sigma
+    half = 1.96 * np.sqrt(np.linalg.inv(J.T @ J)[2, 2])
+    slope = joint.values["slope"]
+    assert prof.ci95 == pytest.approx((slope - half, slope + half), rel=0.02)
+    assert prof.open == (None, None)
