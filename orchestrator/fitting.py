@@ -231,9 +231,16 @@ def fit(groups: Sequence[Sequence[Score]], r0: np.ndarray, problem: Problem,
 def _step(s: dict) -> np.ndarray:
     """The next point: a Levenberg-Marquardt step from the last accepted one, within
     the strengths' ranges."""
-    J, A = s["J"], s["J"].T @ s["J"]
-    step = np.linalg.solve(A + s["lam"] * np.diag(np.diag(A) + 1e-12), J.T @ s["res"])
-    return np.clip(s["prev"] + step, s["lo"], s["hi"])
+    return lm_step(s["J"], s["res"], s["lam"], s["prev"], s["lo"], s["hi"])
+
+
+def lm_step(J: np.ndarray, r: np.ndarray, lam: float, x: np.ndarray, lo: np.ndarray,
+            hi: np.ndarray) -> np.ndarray:
+    """A Levenberg-Marquardt step from x, where the residual is r and its slopes −J (J the
+    normalized model's), damped by lam (Marquardt's scaling), clipped to [lo, hi]."""
+    A = J.T @ J
+    step = np.linalg.solve(A + lam * np.diag(np.diag(A) + 1e-12), J.T @ r)
+    return np.clip(x + step, lo, hi)
 
 
 def _h(s: dict, j: int) -> float:

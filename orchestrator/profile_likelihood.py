@@ -28,16 +28,17 @@ from typing import Callable, Generator, Sequence
 import numpy as np
 from scipy import stats
 
+from .fitting import FD_STEP, lm_step
+
 #: steps a side takes before it gives up without crossing the level (an open end)
 STEPS = 8
 #: bisections of the step that crosses the level, and halvings of a step whose run failed
 REFINE = 2
-#: Levenberg–Marquardt iterations over the other strengths at each step
+#: Levenberg–Marquardt iterations over the other strengths at each step (their
+#: finite-difference steps ``fitting.FD_STEP`` × the range, as a fit's)
 INNER = 4
 #: the first step × the Jacobian half-width, and the least and most step × the range
 FIRST, LEAST, MOST = 0.5, 1e-3, 0.25
-#: finite-difference step of the inner fit × the range (``fitting.FD_STEP``)
-FD_STEP = 0.005
 
 Residuals = Callable[[list[np.ndarray]], list[np.ndarray | None]]
 Request = Generator[list[np.ndarray], list[np.ndarray | None], object]
@@ -211,10 +212,8 @@ def _least_at(x: np.ndarray, t: float, j: int, path: np.ndarray, free: list[int]
 def _step(best: tuple, free: list[int], lam: float, lo: np.ndarray, hi: np.ndarray
           ) -> np.ndarray:
     x, _, r, J = best
-    A = J.T @ J
-    d = np.linalg.solve(A + lam * np.diag(np.diag(A) + 1e-12), J.T @ r)
     out = x.copy()
-    out[free] = np.clip(x[free] + d, lo[free], hi[free])
+    out[free] = lm_step(J, r, lam, x[free], lo[free], hi[free])
     return out
 
 
