@@ -82,11 +82,8 @@ def check_intervals(causes: Sequence[Fit], phi: float, problem: Problem, run: Ru
 
     def evaluate(points: list[np.ndarray]) -> list[float]:
         return [problem.chi2(r) for r in run([setting(names, p) for p in points])]
-    rows = check(values, cov, lo, hi, causes[-1].chi2, phi, evaluate)
-    out: dict[str, dict[str, Any]] = {}
-    for (c, st), row in zip(names, rows):
-        out.setdefault(c.id, {})[st.name] = row
-    return out
+    return _by_cause(names, enumerate(check(values, cov, lo, hi, causes[-1].chi2, phi,
+                                            evaluate)))
 
 
 def profile_intervals(causes: Sequence[Fit], checked: dict[str, dict[str, Any]], dof: int,
@@ -106,11 +103,7 @@ def profile_intervals(causes: Sequence[Fit], checked: dict[str, dict[str, Any]],
                 for r in run([setting(names, p) for p in points])]
     got = profiles(_values(causes), causes[0].covariance(1.0, whole=True), lo, hi,
                    causes[-1].chi2, dof, which, residuals)
-    out: dict[str, dict[str, Profile]] = {}
-    for j, prof in got.by_strength.items():
-        c, st = names[j]
-        out.setdefault(c.id, {})[st.name] = prof
-    return names, out, got
+    return names, _by_cause(names, got.by_strength.items()), got
 
 
 def refit(causes: Sequence[Fit], last: Profiles, r0: np.ndarray, problem: Problem, run: Run,
@@ -125,10 +118,17 @@ def refit(causes: Sequence[Fit], last: Profiles, r0: np.ndarray, problem: Proble
     new.evaluations += causes[-1].evaluations
     if len(causes) == 1:
         return [new]
-    best = causes[0]
-    best.values = new.values_by_id[best.candidate.id]
-    best.jacobian, best.column = new.jacobian, 0
-    return [best, new]
+    causes[0].take_joint(new)
+    return [causes[0], new]
+
+
+def _by_cause(names: list, rows: Any) -> dict[str, dict[str, Any]]:
+    """(strength index, row) pairs regrouped per cause id, per strength name."""
+    out: dict[str, dict[str, Any]] = {}
+    for j, row in rows:
+        c, st = names[j]
+        out.setdefault(c.id, {})[st.name] = row
+    return out
 
 
 def _values(causes: Sequence[Fit]) -> np.ndarray:

@@ -451,8 +451,7 @@ class Diagnoser:
                 lr < stats.chi2.ppf(1.0 - ALPHA, s.G.shape[1]):
             return None
         # the joint fit's values and Jacobian: both candidates'
-        best.values = joint.values_by_id[best.candidate.id]
-        best.jacobian, best.column = joint.jacobian, 0
+        best.take_joint(joint)
         return joint
 
     def propose_holdout(self, causes: Sequence[Fit]) -> dict[str, Any] | None:

@@ -48,6 +48,11 @@ class Fit:
     def aic(self) -> float:
         return self.chi2 + 2.0 * self.k
 
+    def take_joint(self, joint: "Fit") -> None:
+        """This cause's values and the Jacobian from the joint fit of it with a second."""
+        self.values = joint.values_by_id[self.candidate.id]
+        self.jacobian, self.column = joint.jacobian, 0
+
     def covariance(self, phi: float = 1.0, whole: bool = False) -> np.ndarray | None:
         """The strengths' covariance from the Gauss-Newton Jacobian (of the joint fit, if
         any), scaled by the residual variance factor ``phi`` (≥ 1: a fit left beyond noise
