@@ -283,7 +283,8 @@ def cmd_diagnose(args: argparse.Namespace) -> int:
     try:
         result = diagnose(study, args.output, workers=2 if args.workers is None
                           else args.workers, scheduler=args.scheduler, budget=args.budget,
-                          time_limit=args.evaluation_limit, progress=update)
+                          time_limit=args.evaluation_limit,
+                          explicit_check=args.explicit_check, progress=update)
     except KeyboardInterrupt:
         close()
         print("\nkneecosim: interrupted; the finished evaluations are in "
@@ -480,6 +481,11 @@ def parser() -> argparse.ArgumentParser:
     q.add_argument("--evaluation-limit", type=float, metavar="SECONDS", help="wall-clock "
                    "seconds one model evaluation may take before it counts as a failed run "
                    "(default: 20 x its trial's baseline run, at least 60 s)")
+    q.add_argument("--explicit-check", choices=("auto", "always", "never"), default="auto",
+                   help="run the fit trials under the explicit knee at the fitted strengths "
+                   "and correct the fit for what the quasi-static one leaves out: auto "
+                   "(default) where the fit is left beyond noise or an interval is not borne "
+                   "out by the misfit, always, or never")
     q.add_argument("--quiet", action="store_true", help="no progress bar")
     with_set(q)
     q.set_defaults(func=cmd_diagnose)

@@ -39,8 +39,12 @@ The method, in the order it runs (every model evaluation through the log and the
    A second cause is added only when, on what the first leaves, its score test passes the
    same corrected level and the joint fit lowers the AIC. The causes' 95 % intervals come
    from the fit's Jacobian and are checked on the misfit at their ends (``interval_check``,
-   two runs a strength): where χ² there is not about the 3.84 φ expected, the report says
-   the misfit does not bear them out.
+   two runs a strength): where χ² there is not about the 3.84 φ expected, the interval is
+   the strength's profile (``cause_intervals``). Where the fit is left beyond noise or an
+   interval is not borne out (``explicit_check`` ``auto``; or ``always``, ``never``), the
+   fit trials run once more at the fitted strengths under the explicit knee, and where the
+   gap between the two solvers moves a strength by more than a quarter of its interval the
+   fit is corrected for it (``solver_gap``), if the explicit knee bears the correction out.
 4. **Ambiguity.** A candidate whose fit explains the data as well as the best (Δχ², over the
    residual variance factor, below the χ²(1) 95 % quantile) makes the verdict ``ambiguous``:
    no guess between them; the report names the held-out trial whose predictions of the two
@@ -62,6 +66,7 @@ fit removes less than ``EXPLAINED`` of the excess χ².
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -90,6 +95,7 @@ from .pool import make_pool
 from .profile_likelihood import Profile
 from .scenario import load_scenario
 from .separating import difference, gain_trial, menu, telling
+from .solver_gap import Gap, correct, needed
 from .solver_resolution import resolution, tighter
 from .study import Study
 from .trial_model import EvaluationCache, TrialModel, evaluate, trial_model
@@ -109,6 +115,11 @@ EXPLAINED = 0.5
 #: one that would not finish took 24 min
 LIMIT_FACTOR = 20.0
 LIMIT_FLOOR = 60.0
+#: an explicit run (``solver_gap``) may take this many times a quasi-static one's limit:
+#: measured, a laxity trial 9.2x as long under the explicit knee
+EXPLICIT_LIMIT_FACTOR = 10.0
+#: when the fit is checked under the explicit knee (``solver_gap``)
+EXPLICIT_CHECKS = ("auto", "always", "never")
 
 
 @dataclass
@@ -149,6 +160,8 @@ class Diagnosis:
     profiles: dict[str, dict[str, Profile]] = field(default_factory=dict)
     #: (χ² of the fit, χ² of the better point its profiles found) where they found one
     profile_moved: tuple[float, float] | None = None
+    #: the fit checked, and perhaps corrected, under the explicit knee (``solver_gap``)
+    solver_gap: Gap | None = None
 
 
 _TODAY: dict[tuple[str, str], list[tuple[str, dict[str, Any]]]] = {}
@@ -196,12 +209,13 @@ def _steps(candidate: Candidate) -> dict[str, float]:
 class Diagnoser:
     def __init__(self, study: Study, candidates: Sequence[Candidate], fit: Sequence[TrialModel],
                  holdout: Sequence[TrialModel], evaluator: Evaluator,
-                 time_limit: float | None = None) -> None:
+                 time_limit: float | None = None, explicit_check: str = "auto") -> None:
         self.study, self.candidates = study, list(candidates)
         self.fit_models, self.holdout_models = list(fit), list(holdout)
         self.ev = evaluator
         self.problem = Problem(self.fit_models)
         self.time_limit = time_limit
+        self.explicit_check = explicit_check
 
     # -- evaluations ------------------------------------------------------------------------
     def runs(self, models: Sequence[TrialModel], settings: Sequence[tuple[Candidate, dict]]
@@ -236,6 +250,7 @@ class Diagnoser:
         ambiguous: list[str] = []
         separating: dict[str, Any] = {}
         settled = Settled([], {}, {})
+        gap = None
         if significant:
             fits = self.fit_ranked(significant, r0)
         if not fits:
@@ -269,6 +284,11 @@ class Diagnoser:
                 verdict = "ambiguous"
             else:
                 verdict = "cause_found"
+            if verdict == "cause_found":
+                gap = self.explicit(causes, settled, phi)
+                if gap is not None and gap.corrected and gap.settled is not None:
+                    causes, settled = gap.causes, gap.settled
+                    phi = max(1.0, causes[-1].chi2 / max(1, P.n - sum(c.k for c in causes)))
         holdout = None
         after = self._final_runs(self.fit_models, causes) if causes else base
         if isinstance(after, str):
@@ -301,7 +321,21 @@ class Diagnoser:
                                                          *self.holdout_models]},
             holdout_proposal=proposal, batches=self.ev.batches,
             solver_resolution=resolution, interval_check=settled.checked,
-            profiles=settled.profiled, profile_moved=settled.moved)
+            profiles=settled.profiled, profile_moved=settled.moved, solver_gap=gap)
+
+    def explicit(self, causes: list[Fit], settled: Settled, phi: float) -> Gap | None:
+        """The fit checked under the explicit knee and corrected for the gap
+        (``solver_gap``): always, never, or (``auto``) where the quasi-static fit shows a
+        sign of the model's own error; None where not checked or no knee is solved
+        quasi-statically."""
+        models = [_explicit_twin(m) for m in self.fit_models]
+        if self.explicit_check == "never" or any(m is None for m in models):
+            return None
+        within = self._within_noise(causes[-1].chi2, sum(c.k for c in causes))
+        if self.explicit_check == "auto" and not needed(causes, settled, within):
+            return None
+        return correct(causes, phi, self.problem, self._fit_runs,
+                       lambda settings: self.runs(models, settings), self._by_id)
 
     def resolution(self, base: Sequence[dict[str, np.ndarray]]) -> dict[str, Any]:
         """The quasi-static solver's resolution on each fit trial against its noise
@@ -509,6 +543,22 @@ def _jobs(models: Sequence[TrialModel], setting: Sequence[tuple[Candidate, dict]
     return list(zip(models, per_trial))
 
 
+def _explicit_twin(model: TrialModel) -> TrialModel | None:
+    """``model`` with its knees under the explicit solver and a wall-clock limit
+    ``EXPLICIT_LIMIT_FACTOR`` x its own; None where it solves no knee quasi-statically."""
+    knees = [o.split(".", 1)[0] for o in model.overrides
+             if o.endswith(".solver=quasi_static")]
+    if not knees:
+        return None
+    # explicit by name: a shipped scenario may itself solve its knee quasi-statically
+    kept = [o for o in model.overrides if not o.endswith(".solver=quasi_static")]
+    kept += [f"{k}.solver=explicit" for k in knees]
+    limit = None if model.time_limit is None else EXPLICIT_LIMIT_FACTOR * model.time_limit
+    why = (f"{EXPLICIT_LIMIT_FACTOR:g} x the quasi-static limit ({model.time_limit_why})"
+           if limit is not None else "")
+    return dataclasses.replace(model, overrides=kept, time_limit=limit, time_limit_why=why)
+
+
 def _unrun(models: Sequence[TrialModel], before: Sequence[dict], error: str
            ) -> dict[str, Any]:
     """The holdout report when the extended model cannot run a holdout trial (the
@@ -520,13 +570,16 @@ def _unrun(models: Sequence[TrialModel], before: Sequence[dict], error: str
 
 def diagnose(study: Study, output: Path, *, workers: int = 2, scheduler: str | None = None,
              budget: int | None = None, solver: str = "quasi_static",
-             time_limit: float | None = None,
+             time_limit: float | None = None, explicit_check: str = "auto",
              progress: Callable[[int, int], None] | None = None) -> Diagnosis:
     """Diagnose ``study`` (see the module docstring); write diagnosis.json, diagnosis.md,
     figures and extended/ into ``output``; the evaluation log ``output/evaluations.h5``
     makes an interrupted diagnosis resume. ``time_limit``: wall-clock seconds any
     evaluation after the baselines may take (default: ``LIMIT_FACTOR`` x its trial's
     baseline, at least ``LIMIT_FLOOR``)."""
+    if explicit_check not in EXPLICIT_CHECKS:
+        raise InputError(f"--explicit-check {explicit_check!r}: one of "
+                         f"{', '.join(EXPLICIT_CHECKS)}")
     if time_limit is not None and not time_limit > 0.0:
         raise InputError(f"the evaluation limit must be a positive number of seconds, not "
                          f"{time_limit!r}")
@@ -549,7 +602,7 @@ def diagnose(study: Study, output: Path, *, workers: int = 2, scheduler: str | N
     try:
         pool = make_pool(evaluate, workers, scheduler)
         result = Diagnoser(study, candidates, fit, holdout, Evaluator(log, pool, progress),
-                           time_limit).run()
+                           time_limit, explicit_check).run()
     finally:
         if pool is not None:
             pool.close()

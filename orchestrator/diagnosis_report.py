@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any, Sequence
 import numpy as np
 import yaml
 
+from . import solver_gap
 from .diagnosis_statistics import beyond_noise
 from .interval_check import FACTOR as FACTOR_CHECK
 from .labels import display_unit
@@ -155,6 +156,54 @@ def _proposed_holdout(p: dict[str, Any], none_held: bool) -> str:
             f"values, most on {p['channel']}; {verdict}.")
 
 
+def _gap_lines(gap: dict[str, Any] | None) -> list[str]:
+    """What the check of the fit under the explicit knee found (``solver_gap``)."""
+    if gap is None:
+        return []
+    first = gap["rounds"][0]
+    if first["error"]:
+        return [f"\nThe fit could not be checked under the explicit knee: {first['error']}."]
+
+    def worst(r: dict[str, Any]) -> str:
+        name, rms = max(r["gap_rms_in_noise"].items(), key=lambda kv: kv[1])
+        return f"{rms:.2f} × noise RMS on {name}"
+    moves = ", ".join(f"{abs(v):.2f} ({n})" for n, v in zip(gap["strengths"],
+                                                             first["shift_in_half_widths"]))
+    text = (f"\nChecked under the explicit knee at the fitted strengths: the two solvers "
+            f"differ by up to {worst(first)}, a gap that would move the strengths by "
+            f"{moves} half-widths of their 95 % intervals")
+    if gap["ended"] == "quasi_static_better":
+        last = gap["rounds"][-1]
+        return [text + f"; fitted again to the data less the gap, the explicit knee (at its "
+                f"default settings) fits them worse (χ² {_number(last['chi2_explicit'])}) "
+                f"than the quasi-static fit did ({first['chi2_quasi_static']:.1f}): the gap "
+                "is not the data's, and the quasi-static fit stands."]
+    if not gap["corrected"]:
+        if len(gap["rounds"]) > 1:
+            last = gap["rounds"][-1]
+            return [text + f"; fitted again to the data less the gap, the explicit knee's "
+                    f"χ² rose ({first['chi2_explicit']:.1f} → "
+                    f"{_number(last['chi2_explicit'])}), so the quasi-static fit stands."]
+        return [text + ": within the intervals, so the quasi-static fit stands."]
+    kept = gap["rounds"][gap["kept_round"]]
+    return [text + f". Fitted again to the data less the gap (the quasi-static model plus "
+            f"the explicit knee's difference, output space mapping: Bandler et al. 2004), "
+            f"{gap['kept_round']} round(s): the explicit knee's χ² on the fit trials "
+            f"{first['chi2_explicit']:.1f} → {kept['chi2_explicit']:.1f}{_later(gap)}. The "
+            "values and intervals above are the corrected fit's; the tables' \"after\" and "
+            "the holdout are the quasi-static knee's at them."]
+
+
+def _later(gap: dict[str, Any]) -> str:
+    """The rounds after the kept one, whose correction the explicit knee did not bear out."""
+    later = [_number(r["chi2_explicit"]) for r in gap["rounds"][gap["kept_round"] + 1:]]
+    return f" (at the next round's strengths {', '.join(later)}: not taken)" if later else ""
+
+
+def _number(v: float | None) -> str:
+    return "failed" if v is None else f"{v:.1f}"
+
+
 def _misfit_left(d: "Diagnosis") -> bool | None:
     """The fit with its causes still beyond noise (None without causes): what is left is
     not theirs (the model's own error, or a mechanism the catalog lacks), and what of it they
@@ -213,6 +262,7 @@ def as_json(d: "Diagnosis", solver_overrides: Sequence[str]) -> dict[str, Any]:
                     for w, e in d.batches],
         "solver_overrides": list(solver_overrides),
         "solver_resolution": d.solver_resolution,
+        "solver_gap": solver_gap.as_json(d.solver_gap),
     }
 
 
@@ -249,6 +299,7 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
                      "variance factor, at least 1); they do not hold the model's own error "
                      "(its solver's, its geometry's), which can move a value by more.")
         lines += _interval_lines(doc["causes"], d.profile_moved)
+        lines += _gap_lines(doc["solver_gap"])
         if doc["fit"]["misfit_left"]:
             lines.append(f"\nWith the cause, the fit still leaves "
                          f"{d.fit_residuals['rms_normalized_after']:.2f} × noise, beyond "
@@ -268,6 +319,10 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
         rivals = sorted((f for f in d.fits if f.candidate.id not in
                          {c.candidate.id for c in d.causes}), key=lambda f: f.aic)
         best = min(d.causes, key=lambda f: f.aic)
+        if d.solver_gap is not None and d.solver_gap.corrected:
+            # ranked before the correction: its quasi-static fit against theirs
+            best = next((f for f in d.fits if f.candidate.id == d.causes[0].candidate.id),
+                        best)
         if rivals:
             why = ", ".join(f"{f.candidate.id} (ΔAIC +{f.aic - best.aic:.1f})"
                             for f in rivals[:3])

@@ -80,6 +80,14 @@ class Problem:
         self.s = np.concatenate([m.compare.s[c.name] for m in self.models for c in m.channels])
         self.n = self.y.size
 
+    def shifted(self, offset: np.ndarray) -> "Problem":
+        """The same trials with ``offset`` (model units, stacked like ``y``) taken off the
+        data: a model plus a constant correction fitted as the model alone."""
+        out = object.__new__(Problem)
+        out.models, out.s, out.n = self.models, self.s, self.n
+        out.y = self.y - offset
+        return out
+
     def vector(self, runs: Sequence[dict[str, np.ndarray]]) -> np.ndarray:
         """The model's compared values (stacked like ``y``) from one run per trial."""
         parts = []
