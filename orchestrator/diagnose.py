@@ -120,6 +120,12 @@ LIMIT_FLOOR = 60.0
 EXPLICIT_LIMIT_FACTOR = 10.0
 #: when the fit is checked under the explicit knee (``solver_gap``)
 EXPLICIT_CHECKS = ("auto", "always", "never")
+#: the explicit knee's settings for values at rest, where a trial sets none of its own: at
+#: the default 20 /s the mass-proportional damping is so heavy that the tibia's soft
+#: internal-external rotation is still creeping at the end of a laxity hold (the laxity
+#: scenario's note; measured here, a torn ACL's fit trial: 13 x noise RMS between the
+#: solvers at 20 /s)
+EXPLICIT_AT_REST = {"numerical_damping": "5"}
 
 
 @dataclass
@@ -544,8 +550,9 @@ def _jobs(models: Sequence[TrialModel], setting: Sequence[tuple[Candidate, dict]
 
 
 def _explicit_twin(model: TrialModel) -> TrialModel | None:
-    """``model`` with its knees under the explicit solver and a wall-clock limit
-    ``EXPLICIT_LIMIT_FACTOR`` x its own; None where it solves no knee quasi-statically."""
+    """``model`` with its knees under the explicit solver (``EXPLICIT_AT_REST`` where the
+    trial's scenario and overrides do not set them) and a wall-clock limit ``EXPLICIT_LIMIT_FACTOR`` x its own;
+    None where it solves no knee quasi-statically."""
     knees = [o.split(".", 1)[0] for o in model.overrides
              if o.endswith(".solver=quasi_static")]
     if not knees:
@@ -553,6 +560,9 @@ def _explicit_twin(model: TrialModel) -> TrialModel | None:
     # explicit by name: a shipped scenario may itself solve its knee quasi-statically
     kept = [o for o in model.overrides if not o.endswith(".solver=quasi_static")]
     kept += [f"{k}.solver=explicit" for k in knees]
+    scenario = load_scenario(model.trial.scenario, model.trial.overrides)
+    kept += [f"{k}.{name}={value}" for k in knees for name, value in EXPLICIT_AT_REST.items()
+             if k in scenario.instances and name not in scenario.instances[k].parameters]
     limit = None if model.time_limit is None else EXPLICIT_LIMIT_FACTOR * model.time_limit
     why = (f"{EXPLICIT_LIMIT_FACTOR:g} x the quasi-static limit ({model.time_limit_why})"
            if limit is not None else "")

@@ -174,10 +174,10 @@ def _gap_lines(gap: dict[str, Any] | None) -> list[str]:
             f"{moves} half-widths of their 95 % intervals")
     if gap["ended"] == "quasi_static_better":
         last = gap["rounds"][-1]
-        return [text + f"; fitted again to the data less the gap, the explicit knee (at its "
-                f"default settings) fits them worse (χ² {_number(last['chi2_explicit'])}) "
-                f"than the quasi-static fit did ({first['chi2_quasi_static']:.1f}): the gap "
-                "is not the data's, and the quasi-static fit stands."]
+        return [text + f"; fitted again to the data less the gap, the explicit knee fits them "
+                f"worse (χ² {_number(last['chi2_explicit'])}) than the quasi-static fit did "
+                f"({first['chi2_quasi_static']:.1f}), by more than noise: the gap is not the "
+                "data's, and the quasi-static fit stands."]
     if not gap["corrected"]:
         if len(gap["rounds"]) > 1:
             last = gap["rounds"][-1]

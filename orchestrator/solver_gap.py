@@ -19,8 +19,8 @@ Bandler et al. 2004, whose fixed point is the explicit model's fit where the two
 slopes agree), its intervals settled again, and the explicit knee run at the new strengths
 for the next gap; ``ROUNDS`` at most. The explicit knee's own χ² at each round's strengths
 decides: the values kept are those of the round where it is least, so a correction the
-explicit knee does not bear out is not taken, nor one where the explicit knee fits the data
-worse than the quasi-static fit did (the gap is then not the data's); their intervals are
+explicit knee does not bear out is not taken, nor one where the data prefer the quasi-static
+fit by more than a 95 % interval's level (the gap is then not the data's); their intervals are
 settled on that round's corrected misfit (``cause_intervals``).
 """
 from __future__ import annotations
@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
+from scipy import stats
 
 from .cause_intervals import Settled, settle
 from .fitting import Fit, Problem, fit, setting, strengths
@@ -38,6 +39,9 @@ from .fitting import Fit, Problem, fit, setting, strengths
 SHIFT = 0.25
 #: corrections, at most: each costs an explicit run of every fit trial
 ROUNDS = 3
+#: χ²(1)'s 95 % quantile: by how much, × the variance factor, the data must prefer the
+#: quasi-static fit to the corrected one for the correction to be declined
+LEVEL = float(stats.chi2.ppf(0.95, 1))
 
 Run = Callable[[list], list]
 
@@ -68,7 +72,8 @@ class Gap:
     names: list[str] = field(default_factory=list)
     #: why the rounds ended: ``within`` (the gap left moves no strength past ``SHIFT``),
     #: ``quasi_static_better`` (at the corrected strengths the explicit knee fits the data
-    #: worse than the quasi-static fit did: the gap is not the data's), ``not_borne_out``
+    #: worse than the quasi-static fit did, by more than ``LEVEL`` × φ: the gap is not the
+    #: data's), ``not_borne_out``
     #: (the explicit knee's χ² rose at the last round's strengths), ``rounds`` (``ROUNDS``
     #: spent), ``error`` (a run failed), ``no_jacobian`` or ``refit_failed``
     ended: str = ""
@@ -103,11 +108,12 @@ def correct(causes: list[Fit], phi: float, problem: Problem, run: Run, explicit:
         row.chi2_explicit = problem.chi2(ex)
         d = problem.vector(ex) - problem.vector(qs)
         row.gap = _gap(problem, d)
-        scores = [_score(i, r) for i, r in enumerate(out.rounds)]
+        scores = [_score(i, r, LEVEL * phi) for i, r in enumerate(out.rounds)]
         best = int(np.argmin(scores))
         if best != rnd:                 # the last step is not borne out
-            out.ended = ("quasi_static_better" if scores[0] == out.rounds[0].chi2_quasi_static
-                         and best == 0 else "not_borne_out")
+            quasi_static = out.rounds[0].chi2_quasi_static + LEVEL * phi
+            out.ended = ("quasi_static_better" if best == 0 and scores[0] == quasi_static
+                         else "not_borne_out")
             break
         out.kept, out.causes, kept_problem = rnd, current, fitted_to
         cov = current[0].covariance(current_phi, whole=True)
@@ -175,15 +181,17 @@ def _values(causes: Sequence[Fit]) -> np.ndarray:
                      for st in f.candidate.strengths])
 
 
-def _score(i: int, r: Round) -> float:
+def _score(i: int, r: Round, handicap: float) -> float:
     """What a round's strengths claim: the explicit knee's χ² there; the first round's, the
-    quasi-static fit's own χ² where that is lower: a correction is taken only where the
-    explicit knee fits the data better than the quasi-static one does at its best
-    (measured, seed 3's MPFL strain, data made under drawn damping and friction: the
-    explicit knee at its default settings 121 at the corrected strengths, where the
-    quasi-static fit reaches 20.6 on 78 values; the gap there is not the data's)."""
+    quasi-static fit's own χ² plus ``handicap`` where that is lower. The explicit knee is
+    the model of record (the quasi-static one its fast approximation), so a tie within
+    noise goes to it (measured, seed 0's thigh-calf contact: corrected, χ² 20.0 under the
+    explicit knee against the quasi-static fit's 18.9, both within noise on 60 values, and
+    the strengths moved towards the truth); a correction is declined where the data prefer
+    the quasi-static fit by more than the level of a 95 % interval (at the explicit knee's
+    default damping of 20 /s, not at rest by the end of a hold: 121 against 20.6)."""
     e = math.inf if r.chi2_explicit is None else r.chi2_explicit
-    return min(e, r.chi2_quasi_static) if i == 0 else e
+    return min(e, r.chi2_quasi_static + handicap) if i == 0 else e
 
 
 def needed(causes: Sequence[Fit], settled: Settled, within_noise: bool) -> bool:

@@ -80,6 +80,19 @@ def test_a_torn_acl_is_named_sized_and_gains_on_the_holdout(tmp_path, monkeypatc
     # every evaluation is in the log: a second diagnosis runs nothing
     again = diagnose(load_study(tmp_path / "study.yaml"), tmp_path / "out", workers=0)
     assert again.computed == 0 and again.verdict == doc["verdict"]
+    # a fit within noise, its interval borne out: not checked under the explicit knee
+    # unless asked; asked, the explicit knee runs the fit trial at the fitted strengths
+    assert not doc["fit"]["misfit_left"] and doc["solver_gap"] is None
+    checked = diagnose(load_study(tmp_path / "study.yaml"), tmp_path / "out", workers=0,
+                       explicit_check="always")
+    gap = checked.solver_gap
+    assert gap is not None and gap.rounds[0].error is None
+    assert gap.rounds[0].values == [cause["parameters"]["fraction"]["value"]]
+    # at rest the solvers agree (the data were made by the explicit knee): the gap is a
+    # fraction of the noise and moves the fraction by less than its interval
+    assert 0.0 < max(gap.rounds[0].gap.values()) < 1.0
+    assert gap.ended == "within" and not gap.corrected
+    assert checked.causes[0].values == {"fraction": cause["parameters"]["fraction"]["value"]}
     # without its holdout, the diagnosis names the trial that would show the gain
     alone = tmp_path / "alone"
     alone.mkdir()

@@ -108,18 +108,33 @@ def test_a_correction_the_explicit_model_does_not_bear_out_is_not_taken():
 
 
 def test_no_correction_where_the_explicit_model_fits_the_data_worse():
-    # data from the quasi-static model itself (as from a specimen the explicit knee's
-    # default damping and friction do not describe): the gap is not the data's
-    c = _case(lambda v: 0.05 * (1.0 - T), noise_seed=5)
+    # data from the quasi-static model itself, the explicit one off by a gap the decay
+    # takes up only in part (a ringing): the data prefer the quasi-static fit
+    c = _case(lambda v: 0.05 * (1.0 - T) + 0.03 * np.sin(6 * np.pi * T), noise_seed=5)
     c.problem.y = quasi_static(TRUTH) + np.random.default_rng(5).normal(0.0, SIGMA, T.size)
     c.fit, = fit([[c.by_id["decay"]]], c.problem.y / SIGMA, c.problem, c.run)
     gap = correct([c.fit], 1.0, c.problem, c.run, c.explicit, c.by_id)
     assert gap.ended == "quasi_static_better" and not gap.corrected and len(gap.rounds) == 2
     first, second = gap.rounds
     assert max(abs(s) for s in first.shift) > SHIFT           # it would have moved them
-    assert first.chi2_quasi_static < second.chi2_explicit < first.chi2_explicit
+    assert first.chi2_quasi_static + 3.84 < second.chi2_explicit < first.chi2_explicit
     assert gap.causes[0] is c.fit
     assert "not the data's" in _gap_lines(as_json(gap))[0]
+
+
+def test_a_correction_within_noise_of_the_quasi_static_fit_goes_to_the_explicit_model():
+    # the explicit model is the model of record: data from the quasi-static one, with noise
+    # ten times as large, which the explicit one (its gap taken up by the decay) fits a
+    # little worse, within noise: the correction is taken
+    c = _case(lambda v: 0.05 * (1.0 - T))
+    sigma = 10 * SIGMA
+    c.problem.y = quasi_static(TRUTH) + np.random.default_rng(2).normal(0.0, sigma, T.size)
+    c.problem.s = np.full(T.size, sigma)
+    c.fit, = fit([[c.by_id["decay"]]], c.problem.y / sigma, c.problem, c.run)
+    gap = correct([c.fit], 1.0, c.problem, c.run, c.explicit, c.by_id)
+    assert gap.corrected
+    first, kept = gap.rounds[0], gap.rounds[gap.kept]
+    assert first.chi2_quasi_static < kept.chi2_explicit < first.chi2_quasi_static + 3.84
 
 
 def test_an_explicit_run_that_fails_is_reported_and_the_fit_kept():
@@ -140,3 +155,24 @@ def test_the_check_runs_where_the_fit_shows_the_models_own_error():
     assert needed([c.fit], held, within_noise=False)
     assert needed([c.fit], flagged, within_noise=True)
     assert not needed([], flagged, within_noise=False)
+
+
+def test_the_explicit_twin_of_a_trial_runs_its_knee_explicitly_settled_at_rest(tmp_path):
+    from orchestrator.diagnose import _explicit_twin
+    from orchestrator.scenario import find_scenario
+    from orchestrator.study import Trial
+    from orchestrator.trial_model import TrialModel
+    laxity = find_scenario("laxity")        # solves its knee quasi-statically itself
+
+    def model(trial_sets, diagnosis_sets, limit=None):
+        trial = Trial("fit", laxity, tmp_path / "fit.h5", overrides=trial_sets)
+        return TrialModel(trial, None, [], "time", None, overrides=diagnosis_sets,
+                          time_limit=limit, time_limit_why="20 x its baseline")
+    twin = _explicit_twin(model([], ["knee.solver=quasi_static"], 60.0))
+    # explicit by name, and damped for rest unless the trial says otherwise
+    assert twin.overrides == ["knee.solver=explicit", "knee.numerical_damping=5"]
+    assert twin.time_limit == 600.0 and "20 x its baseline" in twin.time_limit_why
+    own = _explicit_twin(model(["knee.numerical_damping=8"], ["knee.solver=quasi_static"]))
+    assert own.overrides == ["knee.solver=explicit"] and own.time_limit is None
+    # a diagnosis that does not solve the knee quasi-statically has no twin to run
+    assert _explicit_twin(model([], [])) is None
