@@ -44,7 +44,9 @@ The method, in the order it runs (every model evaluation through the log and the
    interval is not borne out (``explicit_check`` ``auto``; or ``always``, ``never``), the
    fit trials run once more at the fitted strengths under the explicit knee, and where the
    gap between the two solvers moves a strength by more than a quarter of its interval the
-   fit is corrected for it (``solver_gap``), if the explicit knee bears the correction out.
+   fit is corrected for it (``solver_gap``), if the explicit knee bears the correction out;
+   a fit still left beyond noise runs the explicit knee over a design of its strengths, the
+   gap being free to open away from the fit, and is corrected from the design's best point.
 4. **Ambiguity.** A candidate whose fit explains the data as well as the best (Δχ², over the
    residual variance factor, below the χ²(1) 95 % quantile) makes the verdict ``ambiguous``:
    no guess between them; the report names the held-out trial whose predictions of the two
@@ -340,8 +342,10 @@ class Diagnoser:
         within = self._within_noise(causes[-1].chi2, sum(c.k for c in causes))
         if self.explicit_check == "auto" and not needed(causes, settled, within):
             return None
+        k = sum(c.k for c in causes)
         return correct(causes, phi, self.problem, self._fit_runs,
-                       lambda settings: self.runs(models, settings), self._by_id)
+                       lambda settings: self.runs(models, settings), self._by_id,
+                       left=lambda chi2: not self._within_noise(chi2, k))
 
     def resolution(self, base: Sequence[dict[str, np.ndarray]]) -> dict[str, Any]:
         """The quasi-static solver's resolution on each fit trial against its noise

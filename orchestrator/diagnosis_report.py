@@ -160,43 +160,51 @@ def _gap_lines(gap: dict[str, Any] | None) -> list[str]:
     """What the check of the fit under the explicit knee found (``solver_gap``)."""
     if gap is None:
         return []
-    first = gap["rounds"][0]
+    rounds = gap["rounds"]
+    first = rounds[0]
     if first["error"]:
         return [f"\nThe fit could not be checked under the explicit knee: {first['error']}."]
-
-    def worst(r: dict[str, Any]) -> str:
-        name, rms = max(r["gap_rms_in_noise"].items(), key=lambda kv: kv[1])
-        return f"{rms:.2f} × noise RMS on {name}"
+    name, rms = max(first["gap_rms_in_noise"].items(), key=lambda kv: kv[1])
     moves = ", ".join(f"{abs(v):.2f} ({n})" for n, v in zip(gap["strengths"],
                                                              first["shift_in_half_widths"]))
     text = (f"\nChecked under the explicit knee at the fitted strengths: the two solvers "
-            f"differ by up to {worst(first)}, a gap that would move the strengths by "
-            f"{moves} half-widths of their 95 % intervals")
-    if gap["ended"] == "quasi_static_better":
-        last = gap["rounds"][-1]
-        return [text + f"; fitted again to the data less the gap, the explicit knee fits them "
-                f"worse (χ² {_number(last['chi2_explicit'])}) than the quasi-static fit did "
-                f"({first['chi2_quasi_static']:.1f}), by more than noise: the gap is not the "
-                "data's, and the quasi-static fit stands."]
+            f"differ by up to {rms:.2f} × noise RMS on {name}, a gap that would move the "
+            f"strengths by {moves} half-widths of their 95 % intervals")
+    corrections = [r for r in rounds if r["start"] == "correction"]
+    if not corrections:
+        text += ": within the intervals" if gap["ended"] == "within" else ""
+    elif not gap["corrected"] or rounds[gap["kept_round"]]["start"] == "fit":
+        last = corrections[-1]
+        text += (f"; fitted again to the data less the gap, the explicit knee fits them with "
+                 f"χ² {_number(last['chi2_explicit'])}, against the quasi-static fit's "
+                 f"{first['chi2_quasi_static']:.1f}")
+        text += (", worse by more than noise: the gap is not the data's"
+                 if gap["ended"] == "quasi_static_better" else ": not borne out")
+    design = gap.get("design")
+    if design is not None:
+        chi2 = [c for c in design["chi2_explicit"] if c is not None]
+        text += (f". The fit is left beyond noise, so the explicit knee ran over a design of "
+                 f"{len(design['points'])} points of the strengths' ranges (the gap can open "
+                 "away from the fit, where a hold has another equilibrium): least χ² "
+                 f"{_number(min(chi2) if chi2 else None)}")
     if not gap["corrected"]:
-        if len(gap["rounds"]) > 1:
-            last = gap["rounds"][-1]
-            return [text + f"; fitted again to the data less the gap, the explicit knee's "
-                    f"χ² rose ({first['chi2_explicit']:.1f} → "
-                    f"{_number(last['chi2_explicit'])}), so the quasi-static fit stands."]
-        return [text + ": within the intervals, so the quasi-static fit stands."]
-    kept = gap["rounds"][gap["kept_round"]]
-    return [text + f". Fitted again to the data less the gap (the quasi-static model plus "
-            f"the explicit knee's difference, output space mapping: Bandler et al. 2004), "
-            f"{gap['kept_round']} round(s): the explicit knee's χ² on the fit trials "
-            f"{first['chi2_explicit']:.1f} → {kept['chi2_explicit']:.1f}{_later(gap)}. The "
-            "values and intervals above are the corrected fit's; the tables' \"after\" and "
-            "the holdout are the quasi-static knee's at them."]
+        return [text + ". The quasi-static fit stands."]
+    kept = rounds[gap["kept_round"]]
+    source = ("from the design's best point" if any(r["start"] == "design"
+                                                   for r in rounds[:gap["kept_round"]])
+              else "from the fit")
+    return [text + f". Fitted again {source} to the data less the gap (the quasi-static "
+            "model plus the explicit knee's difference, output space mapping: Bandler et "
+            f"al. 2004): the explicit knee's χ² on the fit trials {first['chi2_explicit']:.1f}"
+            f" → {kept['chi2_explicit']:.1f}{_later(gap)}. The values and intervals above "
+            "are the corrected fit's; the tables' \"after\" and the holdout are the "
+            "quasi-static knee's at them."]
 
 
 def _later(gap: dict[str, Any]) -> str:
     """The rounds after the kept one, whose correction the explicit knee did not bear out."""
-    later = [_number(r["chi2_explicit"]) for r in gap["rounds"][gap["kept_round"] + 1:]]
+    later = [_number(r["chi2_explicit"]) for r in gap["rounds"][gap["kept_round"] + 1:]
+             if r["start"] == "correction"]
     return f" (at the next round's strengths {', '.join(later)}: not taken)" if later else ""
 
 

@@ -137,10 +137,7 @@ def design(groups: Sequence[Sequence[Score]], problem: Problem, run: Callable[[l
     points, settings = [], []
     for group in groups:
         names, lo, hi = strengths(group)
-        m = math.ceil(math.log2(DESIGN_PER_STRENGTH * len(names)))
-        # seeded so a resumed diagnosis asks for the same points and reads them from its log
-        u = qmc.Sobol(len(names), scramble=True, seed=0).random_base2(m)
-        X = qmc.scale(u, lo, hi)
+        X = design_points(lo, hi)
         points.append(X)
         settings += [setting(names, x) for x in X]
     runs = run(settings)
@@ -152,6 +149,14 @@ def design(groups: Sequence[Sequence[Score]], problem: Problem, run: Callable[[l
         starts.append([X[best].copy()] if math.isfinite(chi2[best]) else [])
         spent.append(len(X))
     return starts, spent
+
+
+def design_points(lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The points of a scrambled Sobol design over the box [lo, hi], ``DESIGN_PER_STRENGTH``
+    per strength rounded up to a power of two; seeded, so a resumed diagnosis asks for the
+    same points and reads them from its log."""
+    m = math.ceil(math.log2(DESIGN_PER_STRENGTH * lo.size))
+    return qmc.scale(qmc.Sobol(lo.size, scramble=True, seed=0).random_base2(m), lo, hi)
 
 
 def strengths(group: Sequence[Any]) -> tuple[list, np.ndarray, np.ndarray]:

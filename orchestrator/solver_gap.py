@@ -22,6 +22,12 @@ decides: the values kept are those of the round where it is least, so a correcti
 explicit knee does not bear out is not taken, nor one where the data prefer the quasi-static
 fit by more than a 95 % interval's level (the gap is then not the data's); their intervals are
 settled on that round's corrected misfit (``cause_intervals``).
+
+The gap can open away from the fit: where the quasi-static knee lands in one equilibrium of
+a hold and the explicit knee, past some strength, in another, the two agree at the fit and
+the check there sees nothing. So where what the rounds kept still leaves more than noise,
+the explicit knee runs over a space-filling design of the strengths (``fitting.design``'s
+points), and the rounds start again from its best point if that fits better than they did.
 """
 from __future__ import annotations
 
@@ -33,7 +39,7 @@ import numpy as np
 from scipy import stats
 
 from .cause_intervals import Settled, settle
-from .fitting import Fit, Problem, fit, setting, strengths
+from .fitting import Fit, Problem, design_points, fit, setting, strengths
 
 #: a gap that moves no strength by more than this × its 95 % half-width leaves the fit be
 SHIFT = 0.25
@@ -58,6 +64,9 @@ class Round:
     #: the step the gap calls for, × each strength's 95 % half-width
     shift: list[float] = field(default_factory=list)
     error: str | None = None
+    #: ``fit`` (the quasi-static fit's strengths), ``correction`` (a refit to the data less
+    #: a gap) or ``design`` (the best point of the explicit knee's design: a start)
+    start: str = "fit"
 
 
 @dataclass
@@ -77,6 +86,8 @@ class Gap:
     #: (the explicit knee's χ² rose at the last round's strengths), ``rounds`` (``ROUNDS``
     #: spent), ``error`` (a run failed), ``no_jacobian`` or ``refit_failed``
     ended: str = ""
+    #: the explicit knee's design stage, where it ran: its points and their χ²
+    design: dict[str, Any] | None = None
 
     @property
     def corrected(self) -> bool:
@@ -84,67 +95,129 @@ class Gap:
 
 
 def correct(causes: list[Fit], phi: float, problem: Problem, run: Run, explicit: Run,
-            by_id: dict[str, Any]) -> Gap:
+            by_id: dict[str, Any], left: Callable[[float], bool] | None = None) -> Gap:
     """The causes checked under the explicit knee and, where the gap moves a strength by
     more than ``SHIFT`` of its interval, fitted again to the data less the gap. ``run``
     evaluates settings on the fit trials under the quasi-static knee, ``explicit`` under the
-    explicit one; ``by_id`` the candidates' scores (a refit's signatures)."""
-    names, lo, hi = strengths(causes)
-    labels = [f"{c.id}:{st.name}" for c, st in names]
-    dof = problem.n - len(names)
-    out = Gap([], causes, names=labels)
-    current, current_phi, fitted_to = causes, phi, problem
-    applied = np.zeros(problem.n)
-    kept_problem = problem
-    for rnd in range(ROUNDS + 1):
-        x = _values(current)
-        [qs], [ex] = run([setting(names, x)]), explicit([setting(names, x)])
-        row = Round([float(v) for v in x], problem.chi2(qs), None)
-        out.rounds.append(row)
-        if isinstance(ex, str) or isinstance(qs, str):
-            row.error = ex if isinstance(ex, str) else qs
-            out.ended = "error"
-            break
-        row.chi2_explicit = problem.chi2(ex)
-        d = problem.vector(ex) - problem.vector(qs)
-        row.gap = _gap(problem, d)
-        scores = [_score(i, r, LEVEL * phi) for i, r in enumerate(out.rounds)]
-        best = int(np.argmin(scores))
-        if best != rnd:                 # the last step is not borne out
-            quasi_static = out.rounds[0].chi2_quasi_static + LEVEL * phi
-            out.ended = ("quasi_static_better" if best == 0 and scores[0] == quasi_static
-                         else "not_borne_out")
-            break
-        out.kept, out.causes, kept_problem = rnd, current, fitted_to
-        cov = current[0].covariance(current_phi, whole=True)
-        J = current[-1].jacobian
-        if cov is None or J is None or J.shape[1] != x.size:
-            out.ended = "no_jacobian"
-            break
-        # the step of the gap not yet corrected for, alone: the fit's own (it stops within
-        # a tolerance of its least) is not the explicit knee's to claim
-        step = np.linalg.lstsq(J, -(d - applied) / problem.s, rcond=None)[0]
-        shifted, applied = problem.shifted(d), d
-        half = 1.96 * np.sqrt(np.maximum(np.diag(cov), 0.0))
-        row.shift = [float(s / h) if h > 0 else math.inf for s, h in zip(step, half)]
-        if np.all(np.abs(row.shift) <= SHIFT):
-            out.ended = "within"
-            break
-        if rnd == ROUNDS:
-            out.ended = "rounds"
-            break
-        again = _refit(current, x, shifted, run, by_id)
-        if again is None:
-            out.ended = "refit_failed"
-            break
-        current, fitted_to = again, shifted
-        current_phi = max(1.0, current[-1].chi2 / max(1, dof))
-    if out.kept > 0:
+    explicit one; ``by_id`` the candidates' scores (a refit's signatures); ``left(χ²)``:
+    whether a misfit is beyond noise, which starts the explicit knee's design stage."""
+    c = _Correction(causes, phi, problem, run, explicit, by_id)
+    c.rounds_from(causes, problem, np.zeros(problem.n), phi)
+    if left is not None and c.out.ended != "error" and left(c.best()):
+        c.from_design()
+    if c.out.kept > 0:
         # the kept round's intervals checked and, where not borne out, profiled on its
         # corrected misfit (only there: a profile costs some tens of runs a strength)
-        out.settled = settle(out.causes, np.zeros(problem.n), kept_problem, run, by_id)
-        out.causes = out.settled.causes
-    return out
+        c.out.settled = settle(c.out.causes, np.zeros(problem.n), c.kept_problem, run, by_id)
+        c.out.causes = c.out.settled.causes
+    return c.out
+
+
+class _Correction:
+    """The rounds of one check: each round's strengths under both knees, the gap, and the
+    refit to the data less it."""
+
+    def __init__(self, causes: list[Fit], phi: float, problem: Problem, run: Run,
+                 explicit: Run, by_id: dict[str, Any]) -> None:
+        self.causes, self.phi, self.problem = causes, phi, problem
+        self.run, self.explicit, self.by_id = run, explicit, by_id
+        self.names, self.lo, self.hi = strengths(causes)
+        self.dof = problem.n - len(self.names)
+        self.out = Gap([], causes, names=[f"{c.id}:{st.name}" for c, st in self.names])
+        self.kept_problem = problem
+
+    def scores(self) -> list[float]:
+        return [_score(r, LEVEL * self.phi) for r in self.out.rounds]
+
+    def best(self) -> float:
+        """The least misfit a kept round claims (``_score``)."""
+        return min(self.scores())
+
+    def point(self, x: np.ndarray, start: str) -> tuple[Round, np.ndarray | None]:
+        """A round at ``x``: both knees' χ² and the gap (None where a run failed)."""
+        P = self.problem
+        [qs], [ex] = self.run([setting(self.names, x)]), self.explicit([setting(self.names, x)])
+        row = Round([float(v) for v in x], P.chi2(qs), None, start=start)
+        self.out.rounds.append(row)
+        if isinstance(ex, str) or isinstance(qs, str):
+            row.error = ex if isinstance(ex, str) else qs
+            return row, None
+        row.chi2_explicit = P.chi2(ex)
+        d = P.vector(ex) - P.vector(qs)
+        row.gap = _gap(P, d)
+        return row, d
+
+    def rounds_from(self, current: list[Fit], fitted_to: Problem, applied: np.ndarray,
+                    phi: float) -> None:
+        """Rounds from ``current`` (fitted to ``fitted_to``, whose data are less the gap
+        ``applied``): each checked, kept while the explicit knee bears it out, and fitted
+        again to the data less its gap; ``ROUNDS`` corrections at most."""
+        P, out = self.problem, self.out
+        for k in range(ROUNDS + 1):
+            x = _values(current)
+            row, d = self.point(x, "fit" if not out.rounds else "correction")
+            if d is None:
+                out.ended = "error"
+                return
+            scores = self.scores()
+            best = int(np.argmin(scores))
+            if best != len(out.rounds) - 1:          # the last step is not borne out
+                quasi_static = out.rounds[0].chi2_quasi_static + LEVEL * self.phi
+                out.ended = ("quasi_static_better" if best == 0 and scores[0] == quasi_static
+                             else "not_borne_out")
+                return
+            out.kept, out.causes, self.kept_problem = len(out.rounds) - 1, current, fitted_to
+            cov = current[0].covariance(phi, whole=True)
+            J = current[-1].jacobian
+            if cov is None or J is None or J.shape[1] != x.size:
+                out.ended = "no_jacobian"
+                return
+            # the step of the gap not yet corrected for, alone: the fit's own (it stops
+            # within a tolerance of its least) is not the explicit knee's to claim
+            step = np.linalg.lstsq(J, -(d - applied) / P.s, rcond=None)[0]
+            shifted, applied = P.shifted(d), d
+            half = 1.96 * np.sqrt(np.maximum(np.diag(cov), 0.0))
+            row.shift = [float(s / h) if h > 0 else math.inf for s, h in zip(step, half)]
+            if np.all(np.abs(row.shift) <= SHIFT):
+                out.ended = "within"
+                return
+            if k == ROUNDS:
+                out.ended = "rounds"
+                return
+            again = _refit(self.causes, x, shifted, self.run, self.by_id)
+            if again is None:
+                out.ended = "refit_failed"
+                return
+            current, fitted_to = again, shifted
+            phi = max(1.0, current[-1].chi2 / max(1, self.dof))
+
+    def from_design(self) -> None:
+        """The explicit knee over a space-filling design of the strengths (as
+        ``fitting.design``), where what the rounds kept is still beyond noise: the gap can
+        depend on the strengths (measured, seed 1's lateral meniscus: the solvers agree to
+        0.96 x noise at the quasi-static fit's 0.652, the explicit knee at the true 0.895 fits
+        to χ² 262 on 84 values where the quasi-static one can do no better than 17 846),
+        so the check at the fit sees nothing; the rounds start again from the design's best
+        point, if it beats what they kept."""
+        P, out = self.problem, self.out
+        X = design_points(self.lo, self.hi)
+        chi2 = [P.chi2(r) for r in self.explicit([setting(self.names, x) for x in X])]
+        out.design = {"points": [[float(v) for v in x] for x in X],
+                      "chi2_explicit": [c if math.isfinite(c) else None for c in chi2]}
+        j = int(np.argmin(chi2))
+        if not chi2[j] < self.best():
+            return
+        ended, kept = out.ended, out.kept
+        row, d = self.point(X[j], "design")
+        if d is None:
+            return
+        again = _refit(self.causes, X[j], P.shifted(d), self.run, self.by_id)
+        if again is None:
+            return
+        self.rounds_from(again, P.shifted(d), d,
+                         max(1.0, again[-1].chi2 / max(1, self.dof)))
+        if out.kept == kept:
+            out.ended = ended
 
 
 def _refit(causes: Sequence[Fit], x: np.ndarray, problem: Problem, run: Run,
@@ -181,17 +254,19 @@ def _values(causes: Sequence[Fit]) -> np.ndarray:
                      for st in f.candidate.strengths])
 
 
-def _score(i: int, r: Round, handicap: float) -> float:
-    """What a round's strengths claim: the explicit knee's χ² there; the first round's, the
-    quasi-static fit's own χ² plus ``handicap`` where that is lower. The explicit knee is
+def _score(r: Round, handicap: float) -> float:
+    """What a round's strengths claim: the explicit knee's χ² there; the quasi-static fit's
+    (the first round), its own χ² plus ``handicap`` where that is lower. The explicit knee is
     the model of record (the quasi-static one its fast approximation), so a tie within
     noise goes to it (measured, seed 0's thigh-calf contact: corrected, χ² 20.0 under the
     explicit knee against the quasi-static fit's 18.9, both within noise on 60 values, and
     the strengths moved towards the truth); a correction is declined where the data prefer
     the quasi-static fit by more than the level of a 95 % interval (at the explicit knee's
     default damping of 20 /s, not at rest by the end of a hold: 121 against 20.6)."""
+    if r.start == "design":              # a start, not a fit: never kept
+        return math.inf
     e = math.inf if r.chi2_explicit is None else r.chi2_explicit
-    return min(e, r.chi2_quasi_static + handicap) if i == 0 else e
+    return min(e, r.chi2_quasi_static + handicap) if r.start == "fit" else e
 
 
 def needed(causes: Sequence[Fit], settled: Settled, within_noise: bool) -> bool:
@@ -210,7 +285,9 @@ def as_json(gap: Gap | None) -> dict[str, Any] | None:
         return None
     return {"strengths": gap.names, "corrected": gap.corrected, "kept_round": gap.kept,
             "ended": gap.ended,
-            "rounds": [{"values": r.values, "chi2_quasi_static": r.chi2_quasi_static,
+            "design": gap.design,
+            "rounds": [{"start": r.start, "values": r.values,
+                        "chi2_quasi_static": r.chi2_quasi_static,
                         "chi2_explicit": r.chi2_explicit, "gap_rms_in_noise": r.gap,
                         "shift_in_half_widths": r.shift, "error": r.error}
                        for r in gap.rounds]}

@@ -137,6 +137,45 @@ def test_a_correction_within_noise_of_the_quasi_static_fit_goes_to_the_explicit_
     assert first.chi2_quasi_static < kept.chi2_explicit < first.chi2_quasi_static + 3.84
 
 
+def test_a_gap_that_opens_away_from_the_fit_is_found_by_the_explicit_design():
+    # one strength a in [0, 2]; the explicit model parts from the quasi-static one only past
+    # a = 1.1 (another equilibrium), by a gap the quasi-static fit takes up with a < 1:
+    # at the fit the two agree, and the misfit left (the gap's ringing) is beyond noise
+    f, w = np.exp(-2.0 * T), np.sin(6 * np.pi * T)
+    level = NS(id="level", target="level", strengths=[NS(name="a", range=(0.0, 2.0))])
+
+    def switch(a):
+        return 1.0 / (1.0 + np.exp(-(a - 1.1) / 0.02))
+
+    def qs(v):
+        return v["a"] * f
+
+    def ex(v):
+        return qs(v) + 0.2 * switch(v["a"]) * (-3.0 * f + w)
+    y = ex({"a": 1.5})
+    model = NS(name="fit", channels=[NS(name="y")],
+               compare=NS(y={"y": y}, s={"y": np.full(T.size, SIGMA)}), reduce=lambda run: run)
+    problem = Problem([model])
+
+    def runner(g):
+        return lambda settings: [[{"y": g({k: v for _, vals in s for k, v in vals.items()})}]
+                                 for s in settings]
+    score = Score(level, (f / SIGMA)[:, None])
+    first, = fit([[score]], y / SIGMA, problem, runner(qs))
+    assert 0.9 < first.values["a"] < 0.95          # where switch() is nil: the solvers agree
+    local = correct([first], 1.0, problem, runner(qs), runner(ex), {"level": score})
+    assert local.ended == "within" and not local.corrected and local.design is None
+    beyond = lambda chi2: chi2 > 2.0 * T.size                # noqa: E731
+    gap = correct([first], 1.0, problem, runner(qs), runner(ex), {"level": score},
+                  left=beyond)
+    assert len(gap.design["points"]) == 8 and gap.corrected
+    assert [r.start for r in gap.rounds][:3] == ["fit", "design", "correction"]
+    assert gap.causes[0].values["a"] == pytest.approx(1.5, abs=2e-3)
+    assert gap.rounds[gap.kept].chi2_explicit < 1.0 < gap.rounds[0].chi2_quasi_static
+    text = _gap_lines(as_json(gap))[0]
+    assert "design" in text and "corrected fit's" in text
+
+
 def test_an_explicit_run_that_fails_is_reported_and_the_fit_kept():
     c = _case(lambda v: 0.05 * (1.0 - T))
     failing = lambda settings: ["PF contact 6.1 mm deep"] * len(settings)   # noqa: E731
