@@ -165,8 +165,8 @@ def _gap_lines(gap: dict[str, Any] | None) -> list[str]:
     if first["error"]:
         return [f"\nThe fit could not be checked under the explicit knee: {first['error']}."]
     name, rms = max(first["gap_rms_in_noise"].items(), key=lambda kv: kv[1])
-    moves = ", ".join(f"{abs(v):.2f} ({n})" for n, v in zip(gap["strengths"],
-                                                             first["shift_in_half_widths"]))
+    moves = ", ".join(("an unbounded number of" if v is None else f"{abs(v):.2f}") + f" ({n})"
+                      for n, v in zip(gap["strengths"], first["shift_in_half_widths"]))
     text = (f"\nChecked under the explicit knee at the fitted strengths: the two solvers "
             f"differ by up to {rms:.2f} × noise RMS on {name}, a gap that would move the "
             f"strengths by {moves} half-widths of their 95 % intervals")

@@ -82,9 +82,9 @@ class Gap:
     #: why the rounds ended: ``within`` (the gap left moves no strength past ``SHIFT``),
     #: ``quasi_static_better`` (at the corrected strengths the explicit knee fits the data
     #: worse than the quasi-static fit did, by more than ``LEVEL`` × φ: the gap is not the
-    #: data's), ``not_borne_out``
-    #: (the explicit knee's χ² rose at the last round's strengths), ``rounds`` (``ROUNDS``
-    #: spent), ``error`` (a run failed), ``no_jacobian`` or ``refit_failed``
+    #: data's), ``not_borne_out`` (the explicit knee's χ² rose at the last round's
+    #: strengths), ``rounds`` (``ROUNDS`` spent), ``error`` (a run failed),
+    #: ``no_jacobian`` or ``refit_failed``
     ended: str = ""
     #: the explicit knee's design stage, where it ran: its points and their χ²
     design: dict[str, Any] | None = None
@@ -284,10 +284,11 @@ def as_json(gap: Gap | None) -> dict[str, Any] | None:
     if gap is None:
         return None
     return {"strengths": gap.names, "corrected": gap.corrected, "kept_round": gap.kept,
-            "ended": gap.ended,
-            "design": gap.design,
+            "ended": gap.ended, "design": gap.design,
             "rounds": [{"start": r.start, "values": r.values,
                         "chi2_quasi_static": r.chi2_quasi_static,
                         "chi2_explicit": r.chi2_explicit, "gap_rms_in_noise": r.gap,
-                        "shift_in_half_widths": r.shift, "error": r.error}
+                        "shift_in_half_widths": [v if math.isfinite(v) else None
+                                                 for v in r.shift],
+                        "error": r.error}
                        for r in gap.rounds]}
