@@ -68,7 +68,6 @@ fit removes less than ``EXPLAINED`` of the excess χ².
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from dataclasses import dataclass, field
@@ -97,7 +96,7 @@ from .pool import make_pool
 from .profile_likelihood import Profile
 from .scenario import load_scenario
 from .separating import difference, gain_trial, menu, telling
-from .solver_gap import Gap, correct, needed
+from .solver_gap import Gap, correct, explicit_twin, needed
 from .solver_resolution import resolution, tighter
 from .study import Study
 from .trial_model import EvaluationCache, TrialModel, evaluate, trial_model
@@ -117,17 +116,8 @@ EXPLAINED = 0.5
 #: one that would not finish took 24 min
 LIMIT_FACTOR = 20.0
 LIMIT_FLOOR = 60.0
-#: an explicit run (``solver_gap``) may take this many times a quasi-static one's limit:
-#: measured, a laxity trial 9.2x as long under the explicit knee
-EXPLICIT_LIMIT_FACTOR = 10.0
 #: when the fit is checked under the explicit knee (``solver_gap``)
 EXPLICIT_CHECKS = ("auto", "always", "never")
-#: the explicit knee's settings for values at rest, where a trial sets none of its own: at
-#: the default 20 /s the mass-proportional damping is so heavy that the tibia's soft
-#: internal-external rotation is still creeping at the end of a laxity hold (the laxity
-#: scenario's note; measured here, a torn ACL's fit trial: 13 x noise RMS between the
-#: solvers at 20 /s)
-EXPLICIT_AT_REST = {"numerical_damping": "5"}
 
 
 @dataclass
@@ -336,7 +326,7 @@ class Diagnoser:
         (``solver_gap``): always, never, or (``auto``) where the quasi-static fit shows a
         sign of the model's own error; None where not checked or no knee is solved
         quasi-statically."""
-        models = [_explicit_twin(m) for m in self.fit_models]
+        models = [explicit_twin(m) for m in self.fit_models]
         if self.explicit_check == "never" or any(m is None for m in models):
             return None
         within = self._within_noise(causes[-1].chi2, sum(c.k for c in causes))
@@ -551,26 +541,6 @@ def _jobs(models: Sequence[TrialModel], setting: Sequence[tuple[Candidate, dict]
         for k, sets in enumerate(candidate_sets(models, candidate, values)):
             per_trial[k] += sets
     return list(zip(models, per_trial))
-
-
-def _explicit_twin(model: TrialModel) -> TrialModel | None:
-    """``model`` with its knees under the explicit solver (``EXPLICIT_AT_REST`` where the
-    trial's scenario and overrides do not set them) and a wall-clock limit ``EXPLICIT_LIMIT_FACTOR`` x its own;
-    None where it solves no knee quasi-statically."""
-    knees = [o.split(".", 1)[0] for o in model.overrides
-             if o.endswith(".solver=quasi_static")]
-    if not knees:
-        return None
-    # explicit by name: a shipped scenario may itself solve its knee quasi-statically
-    kept = [o for o in model.overrides if not o.endswith(".solver=quasi_static")]
-    kept += [f"{k}.solver=explicit" for k in knees]
-    scenario = load_scenario(model.trial.scenario, model.trial.overrides)
-    kept += [f"{k}.{name}={value}" for k in knees for name, value in EXPLICIT_AT_REST.items()
-             if k in scenario.instances and name not in scenario.instances[k].parameters]
-    limit = None if model.time_limit is None else EXPLICIT_LIMIT_FACTOR * model.time_limit
-    why = (f"{EXPLICIT_LIMIT_FACTOR:g} x the quasi-static limit ({model.time_limit_why})"
-           if limit is not None else "")
-    return dataclasses.replace(model, overrides=kept, time_limit=limit, time_limit_why=why)
 
 
 def _unrun(models: Sequence[TrialModel], before: Sequence[dict], error: str

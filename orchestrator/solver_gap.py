@@ -31,6 +31,7 @@ points), and the rounds start again from its best point if that fits better than
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
@@ -40,6 +41,8 @@ from scipy import stats
 
 from .cause_intervals import Settled, settle
 from .fitting import Fit, Problem, design_points, fit, setting, strengths
+from .scenario import load_scenario
+from .trial_model import TrialModel
 
 #: a gap that moves no strength by more than this × its 95 % half-width leaves the fit be
 SHIFT = 0.25
@@ -48,6 +51,16 @@ ROUNDS = 3
 #: χ²(1)'s 95 % quantile: by how much, × the variance factor, the data must prefer the
 #: quasi-static fit to the corrected one for the correction to be declined
 LEVEL = float(stats.chi2.ppf(0.95, 1))
+
+#: an explicit run may take this many times a quasi-static one's limit:
+#: measured, a laxity trial 9.2x as long under the explicit knee
+EXPLICIT_LIMIT_FACTOR = 10.0
+#: the explicit knee's settings for values at rest, where a trial sets none of its own: at
+#: the default 20 /s the mass-proportional damping is so heavy that the tibia's soft
+#: internal-external rotation is still creeping at the end of a laxity hold (the laxity
+#: scenario's note; measured here, a torn ACL's fit trial: 13 x noise RMS between the
+#: solvers at 20 /s)
+EXPLICIT_AT_REST = {"numerical_damping": "5"}
 
 Run = Callable[[list], list]
 
@@ -267,6 +280,26 @@ def _score(r: Round, handicap: float) -> float:
         return math.inf
     e = math.inf if r.chi2_explicit is None else r.chi2_explicit
     return min(e, r.chi2_quasi_static + handicap) if r.start == "fit" else e
+
+
+def explicit_twin(model: TrialModel) -> TrialModel | None:
+    """``model`` with its knees under the explicit solver (``EXPLICIT_AT_REST`` where the
+    trial's scenario and overrides do not set them) and a wall-clock limit
+    ``EXPLICIT_LIMIT_FACTOR`` x its own; None where it solves no knee quasi-statically."""
+    knees = [o.split(".", 1)[0] for o in model.overrides
+             if o.endswith(".solver=quasi_static")]
+    if not knees:
+        return None
+    # explicit by name: a shipped scenario may itself solve its knee quasi-statically
+    kept = [o for o in model.overrides if not o.endswith(".solver=quasi_static")]
+    kept += [f"{k}.solver=explicit" for k in knees]
+    scenario = load_scenario(model.trial.scenario, model.trial.overrides)
+    kept += [f"{k}.{name}={value}" for k in knees for name, value in EXPLICIT_AT_REST.items()
+             if k in scenario.instances and name not in scenario.instances[k].parameters]
+    limit = None if model.time_limit is None else EXPLICIT_LIMIT_FACTOR * model.time_limit
+    why = (f"{EXPLICIT_LIMIT_FACTOR:g} x the quasi-static limit ({model.time_limit_why})"
+           if limit is not None else "")
+    return dataclasses.replace(model, overrides=kept, time_limit=limit, time_limit_why=why)
 
 
 def needed(causes: Sequence[Fit], settled: Settled, within_noise: bool) -> bool:

@@ -8,7 +8,7 @@ import pytest
 from orchestrator.diagnosis_report import _gap_lines
 from orchestrator.diagnosis_statistics import Score
 from orchestrator.fitting import Problem, fit
-from orchestrator.solver_gap import SHIFT, as_json, correct, needed
+from orchestrator.solver_gap import SHIFT, as_json, correct, explicit_twin, needed
 
 T = np.linspace(0.0, 1.0, 50)
 SIGMA = 0.01
@@ -197,7 +197,6 @@ def test_the_check_runs_where_the_fit_shows_the_models_own_error():
 
 
 def test_the_explicit_twin_of_a_trial_runs_its_knee_explicitly_settled_at_rest(tmp_path):
-    from orchestrator.diagnose import _explicit_twin
     from orchestrator.scenario import find_scenario
     from orchestrator.study import Trial
     from orchestrator.trial_model import TrialModel
@@ -207,11 +206,11 @@ def test_the_explicit_twin_of_a_trial_runs_its_knee_explicitly_settled_at_rest(t
         trial = Trial("fit", laxity, tmp_path / "fit.h5", overrides=trial_sets)
         return TrialModel(trial, None, [], "time", None, overrides=diagnosis_sets,
                           time_limit=limit, time_limit_why="20 x its baseline")
-    twin = _explicit_twin(model([], ["knee.solver=quasi_static"], 60.0))
+    twin = explicit_twin(model([], ["knee.solver=quasi_static"], 60.0))
     # explicit by name, and damped for rest unless the trial says otherwise
     assert twin.overrides == ["knee.solver=explicit", "knee.numerical_damping=5"]
     assert twin.time_limit == 600.0 and "20 x its baseline" in twin.time_limit_why
-    own = _explicit_twin(model(["knee.numerical_damping=8"], ["knee.solver=quasi_static"]))
+    own = explicit_twin(model(["knee.numerical_damping=8"], ["knee.solver=quasi_static"]))
     assert own.overrides == ["knee.solver=explicit"] and own.time_limit is None
     # a diagnosis that does not solve the knee quasi-statically has no twin to run
-    assert _explicit_twin(model([], [])) is None
+    assert explicit_twin(model([], [])) is None
