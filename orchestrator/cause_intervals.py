@@ -110,16 +110,26 @@ def refit(causes: Sequence[Fit], last: Profiles, r0: np.ndarray, problem: Proble
           by_id: dict[str, Any]) -> list[Fit] | None:
     """The causes fitted again (jointly, if two) from the profiles' best point; None where
     that fit is not better than the point itself."""
+    again = refit_from(causes, last.best, problem, run, by_id)
+    return None if again is None or again[-1].chi2 > last.chi2 else again
+
+
+def refit_from(causes: Sequence[Fit], x: np.ndarray, problem: Problem, run: Run,
+               by_id: dict[str, Any]) -> list[Fit] | None:
+    """The causes (jointly, if two) fitted again from the strengths ``x`` to ``problem``'s
+    data, as new fits (``causes`` left as they are); None where the fit failed."""
     group = [by_id[c.candidate.id] for c in causes]
-    again = fit([group], r0, problem, run, starts=[[last.best]])
-    if not again or again[0].chi2 > last.chi2:
+    again = fit([group], np.zeros(problem.n), problem, run, starts=[[x]])
+    if not again:
         return None
     new = again[0]
     new.evaluations += causes[-1].evaluations
     if len(causes) == 1:
         return [new]
-    causes[0].take_joint(new)
-    return [causes[0], new]
+    first = Fit(causes[0].candidate, dict(causes[0].values), new.chi2,
+                evaluations=causes[0].evaluations, values_by_id=dict(new.values_by_id))
+    first.take_joint(new)
+    return [first, new]
 
 
 def _by_cause(names: list, rows: Any) -> dict[str, dict[str, Any]]:

@@ -39,8 +39,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 from scipy import stats
 
-from .cause_intervals import Settled, settle
-from .fitting import Fit, Problem, design_points, fit, setting, strengths
+from .cause_intervals import Settled, refit_from, settle
+from .fitting import Fit, Problem, design_points, setting, strengths
 from .scenario import load_scenario
 from .trial_model import TrialModel
 
@@ -197,7 +197,7 @@ class _Correction:
             if k == ROUNDS:
                 out.ended = "rounds"
                 return
-            again = _refit(self.causes, x, shifted, self.run, self.by_id)
+            again = refit_from(self.causes, x, shifted, self.run, self.by_id)
             if again is None:
                 out.ended = "refit_failed"
                 return
@@ -224,30 +224,13 @@ class _Correction:
         row, d = self.point(X[j], "design")
         if d is None:
             return
-        again = _refit(self.causes, X[j], P.shifted(d), self.run, self.by_id)
+        again = refit_from(self.causes, X[j], P.shifted(d), self.run, self.by_id)
         if again is None:
             return
         self.rounds_from(again, P.shifted(d), d,
                          max(1.0, again[-1].chi2 / max(1, self.dof)))
         if out.kept == kept:
             out.ended = ended
-
-
-def _refit(causes: Sequence[Fit], x: np.ndarray, problem: Problem, run: Run,
-           by_id: dict[str, Any]) -> list[Fit] | None:
-    """The causes (jointly, if two) fitted again from ``x`` to ``problem``'s data."""
-    group = [by_id[c.candidate.id] for c in causes]
-    again = fit([group], np.zeros(problem.n), problem, run, starts=[[x]])
-    if not again:
-        return None
-    new = again[0]
-    new.evaluations += causes[-1].evaluations
-    if len(causes) == 1:
-        return [new]
-    first = Fit(causes[0].candidate, dict(causes[0].values), new.chi2,
-                evaluations=causes[0].evaluations, values_by_id=dict(new.values_by_id))
-    first.take_joint(new)
-    return [first, new]
 
 
 def _gap(problem: Problem, d: np.ndarray) -> dict[str, float]:
