@@ -36,8 +36,7 @@ class Settled:
     moved: tuple[float, float] | None = None
 
 
-def settle(causes: list[Fit], r0: np.ndarray, problem: Problem, run: Run,
-           by_id: dict[str, Any]) -> Settled:
+def settle(causes: list[Fit], problem: Problem, run: Run, by_id: dict[str, Any]) -> Settled:
     """The causes' intervals checked and, where not borne out, profiled; ``run`` evaluates
     settings on the fit trials (``Diagnoser._fit_runs``), ``by_id`` the candidates' scores
     (a refit's signatures)."""
@@ -53,7 +52,7 @@ def settle(causes: list[Fit], r0: np.ndarray, problem: Problem, run: Run,
             break
         names, out.profiled, last = got
         if last.short and rnd < ROUNDS:
-            again = refit(out.causes, last, r0, problem, run, by_id)
+            again = refit(out.causes, last, problem, run, by_id)
             if again is not None:
                 out.causes, out.moved = again, (first, again[-1].chi2)
                 continue
@@ -106,7 +105,7 @@ def profile_intervals(causes: Sequence[Fit], checked: dict[str, dict[str, Any]],
     return names, _by_cause(names, got.by_strength.items()), got
 
 
-def refit(causes: Sequence[Fit], last: Profiles, r0: np.ndarray, problem: Problem, run: Run,
+def refit(causes: Sequence[Fit], last: Profiles, problem: Problem, run: Run,
           by_id: dict[str, Any]) -> list[Fit] | None:
     """The causes fitted again (jointly, if two) from the profiles' best point; None where
     that fit is not better than the point itself."""

@@ -259,7 +259,7 @@ class Diagnoser:
             second = self.second_cause(best, scores, r0)
             if second is not None:
                 causes = [best, second]
-            settled = settle(causes, r0, P, self._fit_runs, self._by_id)
+            settled = settle(causes, P, self._fit_runs, self._by_id)
             causes = settled.causes
             if len(causes) == 1:
                 fits[0] = best = causes[0]

@@ -121,7 +121,7 @@ def correct(causes: list[Fit], phi: float, problem: Problem, run: Run, explicit:
     if c.out.kept > 0:
         # the kept round's intervals checked and, where not borne out, profiled on its
         # corrected misfit (only there: a profile costs some tens of runs a strength)
-        c.out.settled = settle(c.out.causes, np.zeros(problem.n), c.kept_problem, run, by_id)
+        c.out.settled = settle(c.out.causes, c.kept_problem, run, by_id)
         c.out.causes = c.out.settled.causes
     return c.out
 

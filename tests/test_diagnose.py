@@ -546,7 +546,7 @@ def test_an_interval_the_misfit_does_not_bear_out_is_profiled_and_a_better_point
     flagged = {"amplitude": {"holds": False}, "rate": {"holds": True}}
     checks = iter([{"decay": flagged}, {"decay": {**flagged, "rate": {"holds": False}}}])
     monkeypatch.setattr(I, "check_intervals", lambda causes, phi, problem, run: next(checks))
-    settled = I.settle([stuck], a.r0, a.problem, a.run, {s.candidate.id: s for s in a.scores})
+    settled = I.settle([stuck], a.problem, a.run, {s.candidate.id: s for s in a.scores})
     (cause,), checked, profiled = settled.causes, settled.checked, settled.profiled
     # the profile found the fit short; fitted again from its best point, to the least (the
     # data are noise-free: χ² there is 0, noise's would be 40); both intervals flagged there
@@ -586,7 +586,7 @@ def test_a_joint_fit_of_two_causes_is_profiled_over_both_causes_strengths(monkey
     flagged = {"decay": {"amplitude": {"holds": True}, "rate": {"holds": True}},
                "line": {"slope": {"holds": False}}}
     monkeypatch.setattr(I, "check_intervals", lambda causes, phi, problem, run: flagged)
-    settled = I.settle([best, joint], a.r0, a.problem, a.run,
+    settled = I.settle([best, joint], a.problem, a.run,
                        {s.candidate.id: s for s in a.scores})
     assert settled.moved is None and settled.causes == [best, joint]
     assert set(settled.profiled) == {"line"}
