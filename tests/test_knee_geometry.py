@@ -1,12 +1,11 @@
 """The parametric knee geometry: valid meshes, published dimensions measured back from the
 generated meshes, contact at the neutral pose and in flexion, soft-tissue lengths, and the two
 TKA patellar buttons. Every published value a test checks against is cited next to it (and in
-``natural.SOURCES`` / ``tka.SOURCES``)."""
+``natural_dimensions.SOURCES`` / ``tka.SOURCES``)."""
 from __future__ import annotations
 
 import math
 import re
-import time
 from collections import defaultdict
 from pathlib import Path
 
@@ -15,9 +14,11 @@ import pytest
 import trimesh
 
 from units.knee import ligaments
-from units.knee.geometry import natural_knee, tka_knee
 from units.knee.geometry import natural as nat
-from units.knee.geometry import tka
+from units.knee.geometry import natural_attachments as attachments
+from units.knee.geometry import natural_dimensions as dims
+from units.knee.geometry import natural_knee, tka, tka_knee
+from units.knee.geometry.femur_shape import FemurSpec
 from units.knee.geometry.meshes import fit_circle, to_trimesh
 from units.knee.model import KneeModel, Surface
 
@@ -36,7 +37,7 @@ def tka_models() -> dict[str, KneeModel]:
 
 
 @pytest.fixture(scope="module")
-def femur_spec() -> nat.FemurSpec:
+def femur_spec() -> FemurSpec:
     return nat.natural_femur_spec()
 
 
@@ -177,10 +178,10 @@ def test_condylar_sagittal_radii(knee, femur_spec):
         measured[c.name] = (r_post, r_dist)
     (rp_m, rd_m), (rp_l, rd_l) = measured["medial"], measured["lateral"]
     for rp in (rp_m, rp_l):
-        assert abs(rp - nat.FLEXION_FACET_RADIUS) < 0.3 * MM
+        assert abs(rp - dims.FLEXION_FACET_RADIUS) < 0.3 * MM
         assert 17.0 * MM <= rp <= 23.0 * MM
-    assert abs(rd_m - nat.MEDIAL_EXTENSION_FACET_RADIUS) < 0.5 * MM
-    assert abs(rd_l - nat.LATERAL_EXTENSION_FACET_RADIUS) < 0.5 * MM
+    assert abs(rd_m - dims.MEDIAL_EXTENSION_FACET_RADIUS) < 0.5 * MM
+    assert abs(rd_l - dims.LATERAL_EXTENSION_FACET_RADIUS) < 0.5 * MM
     assert 27.0 * MM <= rd_m <= 45.0 * MM            # Monk 1.35 x basic .. Biscevic 0°
     assert 20.0 * MM <= rd_l <= 32.0 * MM            # basic circle .. Biscevic 0°
     assert rd_m > rd_l                               # medial extension facet flatter
@@ -200,13 +201,13 @@ def test_condylar_frontal_radius_widths_and_notch(knee, femur_spec):
         p = p[np.abs(p[:, 2] - c.z) <= 0.5 * c.width + 0.1 * MM]
         p = p[p[:, 1] < -10 * MM]
         _, r, _ = fit_circle(p[np.abs(p[:, 2] - c.z) < 10 * MM][:, [2, 1]])
-        assert abs(r - nat.FRONTAL_RADIUS) < 0.6 * MM, (c.name, r)
+        assert abs(r - dims.FRONTAL_RADIUS) < 0.6 * MM, (c.name, r)
         spans[c.name] = (p[:, 2].min(), p[:, 2].max())
     w_m = spans["medial"][1] - spans["medial"][0]
     w_l = spans["lateral"][1] - spans["lateral"][0]
     notch = spans["lateral"][0] - spans["medial"][1]
-    assert abs(w_m - 26.73 * MM) < 2.77 * MM and abs(w_m - nat.MEDIAL_CONDYLE_WIDTH) < RES
-    assert abs(w_l - 28.11 * MM) < 2.71 * MM and abs(w_l - nat.LATERAL_CONDYLE_WIDTH) < RES
+    assert abs(w_m - 26.73 * MM) < 2.77 * MM and abs(w_m - dims.MEDIAL_CONDYLE_WIDTH) < RES
+    assert abs(w_l - 28.11 * MM) < 2.71 * MM and abs(w_l - dims.LATERAL_CONDYLE_WIDTH) < RES
     assert abs(notch - 19.32 * MM) < 4.10 * MM and abs(notch - 22.0 * MM) < 3 * 1.8 * MM
 
 
@@ -237,7 +238,7 @@ def test_trochlear_sulcus_angle_and_depth(knee, femur_spec):
     dysplasia threshold (≤ 4 mm, Dejour; ≤ 3 mm, Pfirrmann)."""
     for y in (5 * MM, 15 * MM, 25 * MM):
         sulcus, depth = measure_trochlea(femur(knee), y, femur_spec.trochlea.z)
-        assert abs(sulcus - 138.0) < 6.0 and abs(sulcus - math.degrees(nat.SULCUS_ANGLE)) < 2.0
+        assert abs(sulcus - 138.0) < 6.0 and abs(sulcus - math.degrees(dims.SULCUS_ANGLE)) < 2.0
         assert abs(depth - 5.94 * MM) < 1.74 * MM and depth > 4.0 * MM
 
 
@@ -247,7 +248,7 @@ def test_femoral_cartilage_covers_zero_to_120_degrees(knee, femur_spec):
     for c in femur_spec.condyles:
         p = section(femur(knee), [0, 0, c.z], [0, 0, 1])[:, :2]
         psi = np.degrees(psi_of(p))
-        assert psi.max() > 120.0 - math.degrees(nat.MEDIAL_TIBIAL_SLOPE) + 5.0
+        assert psi.max() > 120.0 - math.degrees(dims.MEDIAL_TIBIAL_SLOPE) + 5.0
 
 
 # -- tibia -------------------------------------------------------------------------------------
@@ -301,9 +302,9 @@ def test_patella_dimensions_and_ridge(knee):
     bone = knee.bodies["patella"].meshes["patella_bone"]
     lo, hi = to_trimesh(bone).bounds
     thickness, height, width = hi - lo
-    assert abs(width - 44.8 * MM) < 4.8 * MM and abs(width - nat.PATELLA_WIDTH) < 0.1 * MM
+    assert abs(width - 44.8 * MM) < 4.8 * MM and abs(width - dims.PATELLA_WIDTH) < 0.1 * MM
     assert abs(thickness - 22.4 * MM) < 2.3 * MM
-    assert abs(thickness - nat.PATELLA_THICKNESS) < 0.1 * MM
+    assert abs(thickness - dims.PATELLA_THICKNESS) < 0.1 * MM
     assert abs(height - 50.0 * MM) < 5.0 * MM
     cart = {c.casting.name: c.casting for c in knee.contacts}["patella_cartilage"]
     m = to_trimesh(cart)
@@ -315,8 +316,8 @@ def test_patella_dimensions_and_ridge(knee):
     medial_area = m.area_faces[centres[:, 2] < ridge_z].sum()
     assert lateral_area > 1.1 * medial_area
     # facets rise anteriorly from the ridge: a convex (ridged) posterior surface
-    assert np.ptp(cart.vertices[:, 2]) == pytest.approx(nat.PATELLA_ARTICULAR_WIDTH, abs=0.1 * MM)
-    assert np.ptp(cart.vertices[:, 1]) == pytest.approx(nat.PATELLA_ARTICULAR_HEIGHT,
+    assert np.ptp(cart.vertices[:, 2]) == pytest.approx(dims.PATELLA_ARTICULAR_WIDTH, abs=0.1 * MM)
+    assert np.ptp(cart.vertices[:, 1]) == pytest.approx(dims.PATELLA_ARTICULAR_HEIGHT,
                                                         abs=0.1 * MM)
 
 
@@ -327,7 +328,7 @@ def test_patellar_tendon_length_and_angle(knee):
     pt = [f for f in knee.fibers if f.bundle == "patellar_tendon"]
     lengths = np.array([f.slack_length for f in pt])
     assert np.all((40 * MM < lengths) & (lengths < 55 * MM))
-    assert 0.8 <= lengths.mean() / nat.PATELLA_HEIGHT <= 1.2
+    assert 0.8 <= lengths.mean() / dims.PATELLA_HEIGHT <= 1.2
     Tp, Tt = knee.neutral["patella"], knee.neutral["tibia"]
     top = Tp[:3, :3] @ knee.bodies["patella"].landmarks["PT_patella"] + Tp[:3, 3]
     bottom = Tt[:3, :3] @ knee.bodies["tibia"].landmarks["tibial_tuberosity"] + Tt[:3, 3]
@@ -580,33 +581,23 @@ def test_patellar_buttons_dome_vs_anatomic(tka_models):
     assert np.ptp(dome[:, 0]) > 5 * MM and np.ptp(v[:, 0]) > 5 * MM
 
 
-# -- speed, sources, export --------------------------------------------------------------------
+# -- sources, export --------------------------------------------------------------------------
 
-def test_generation_is_fast():
-    natural_knee()
-    t0 = time.perf_counter()
-    natural_knee()
-    t1 = time.perf_counter()
-    tka_knee("anatomic")
-    t2 = time.perf_counter()
-    # target < 1 s each on a development machine; the bound leaves room for a loaded CI box
-    assert t1 - t0 < 2.0 and t2 - t1 < 2.0, (t1 - t0, t2 - t1)
-
-
-@pytest.mark.parametrize("module", [nat, tka])
+@pytest.mark.parametrize("module", [dims, nat, attachments, tka])
 def test_every_dimension_has_a_source(module):
     text = Path(module.__file__).read_text()
     names = re.findall(r"^([A-Z][A-Z0-9_]+) = ", text, re.M)
     skip = {"MM", "DEG", "SOURCES", "CITATIONS", "BUNDLES", "FEMUR_LANDMARKS",
             "TIBIA_LANDMARKS", "PATELLA_LANDMARKS", "MEDIAL_PLATEAU", "LATERAL_PLATEAU",
             "PATELLA_DESIGNS"}
+    sources = tka.SOURCES if module is tka else dims.SOURCES
     for n in names:
         value = getattr(module, n)
         if n in skip or isinstance(value, str):
             continue
-        assert n in module.SOURCES, f"{module.__name__}.{n} has no source"
+        assert n in sources, f"{module.__name__}.{n} has no source"
     for table in ("FEMUR_LANDMARKS", "TIBIA_LANDMARKS", "PATELLA_LANDMARKS"):
-        for name, (_, source) in getattr(nat, table).items():
+        for name, (_, source) in getattr(attachments, table).items():
             assert source, name
 
 

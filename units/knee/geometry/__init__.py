@@ -2,11 +2,11 @@
 
 ``natural_knee()`` and ``tka_knee(patella="dome" | "anatomic")`` return a ``KneeModel``
 (``units/knee/model.py``); every dimension is a named constant with its source in
-``natural.SOURCES`` / ``tka.SOURCES`` ("≈, unverified" marks values not checked against the
-original paper).
+``natural_dimensions.SOURCES`` / ``tka.SOURCES`` ("≈, unverified" marks values not checked
+against the original paper).
 """
-from .natural import SOURCES as NATURAL_SOURCES
 from .natural import natural_knee
+from .natural_dimensions import SOURCES as NATURAL_SOURCES
 from .tka import SOURCES as TKA_SOURCES
 from .tka import tka_knee
 

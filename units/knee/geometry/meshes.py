@@ -7,7 +7,7 @@ toward the opposing articular surface. Grids are either
 - a height field over an ellipse (tibial plateaus, patellar cartilage, implant buttons): the
   unit square is mapped onto the disc with the FG-squircular map, so the sheet's boundary is
   the ellipse itself rather than a staircase, or
-- a profile swept along a sagittal reference curve (the femur): see ``natural.py``.
+- a profile swept along a sagittal reference curve (the femur): see ``femur_shape.py``.
 
 Nothing here knows anatomy; the functions take arrays and return arrays (metres).
 """
@@ -208,3 +208,24 @@ def transform(R: np.ndarray, p: np.ndarray) -> np.ndarray:
     T[:3, :3] = R
     T[:3, 3] = p
     return T
+
+
+def sagitta(d: np.ndarray, R: float) -> np.ndarray:
+    """Rise of a circle of radius R at offset d from its apex (exact, not parabolic)."""
+    return R - np.sqrt(np.clip(R * R - d * d, 0.0, None))
+
+
+def seat_heightfield(points: np.ndarray, height, centre_uv: tuple[float, float],
+                      semi: tuple[float, float], axes: tuple[int, int, int],
+                      sign: float) -> float:
+    """Offset along ``axes[2]`` to add to ``height`` so that a height-field sheet over the
+    ellipse ``centre_uv`` ± ``semi`` just touches a point cloud (the densely sampled opposing
+    surface). ``sign`` -1: the sheet lies on the -axis side of the points (a tibial plateau
+    below the femur); +1: on the +axis side (the patella in front of the trochlea)."""
+    u = points[:, axes[0]] - centre_uv[0]
+    v = points[:, axes[1]] - centre_uv[1]
+    inside = (u / semi[0]) ** 2 + (v / semi[1]) ** 2 <= 1.0
+    if not np.any(inside):
+        raise ValueError("the opposing surface does not cover the footprint")
+    w = points[inside, axes[2]] - height(u[inside], v[inside])
+    return float(np.min(w)) if sign < 0 else float(np.max(w))

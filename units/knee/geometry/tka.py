@@ -28,8 +28,10 @@ import numpy as np
 
 from ..model import ContactPair, KneeModel, Surface
 from . import natural as nat
-from .meshes import heightfield_sheet
-from .natural import DEG, MM
+from .femur_shape import CondyleSpec, FemurSpec, TrochleaSpec, condyle_contact, femur_sheet
+from .meshes import heightfield_sheet, sagitta, seat_heightfield
+from .natural_attachments import build_fibers, build_muscles
+from .natural_dimensions import ALI, CONDYLE_POSTERIOR_END, DEG, MM, PATELLA_THICKNESS_ABSTRACT
 
 # -- femoral component ----------------------------------------------------------------------
 #: Component size relative to the measured DM component: sized to the natural femur's AP
@@ -105,9 +107,9 @@ SOURCES: dict[str, str] = {
     "BUTTON_DIAMETER": f"{FREGLY}: button diameter 38.1 mm",
     "DOME_RADIUS": f"≈ {FREGLY}: button height 9.5 mm over its 19 mm radius (sphere fit 29.5 "
                    "mm, RMS 1.6 mm: not exactly spherical)",
-    "MEDIALIZATION": f"≈, unverified: peak offset of the medialized designs ({nat.ALI}, Ch5); "
+    "MEDIALIZATION": f"≈, unverified: peak offset of the medialized designs ({ALI}, Ch5); "
                      "the native ridge is 1.8 mm medial of centre "
-                     f"({nat.PATELLA_THICKNESS_ABSTRACT})",
+                     f"({PATELLA_THICKNESS_ABSTRACT})",
     "ANATOMIC_WIDTH": "≈, unverified design",
     "ANATOMIC_HEIGHT": "≈, unverified design",
     "ANATOMIC_LATERAL_FACET_INCLINATION": "≈, unverified design (larger, flatter lateral facet)",
@@ -122,13 +124,13 @@ SOURCES: dict[str, str] = {
 PATELLA_DESIGNS = ("dome", "anatomic")
 
 
-def tka_femur_spec() -> nat.FemurSpec:
+def tka_femur_spec() -> FemurSpec:
     half = 0.5 * (FEMORAL_NOTCH_WIDTH + FEMORAL_CONDYLE_WIDTH)
     natural = nat.natural_femur_spec()
     condyles = tuple(
-        nat.CondyleSpec(name, z, FEMORAL_CONDYLE_WIDTH, FEMORAL_RADII, FEMORAL_TRANSITIONS,
+        CondyleSpec(name, z, FEMORAL_CONDYLE_WIDTH, FEMORAL_RADII, FEMORAL_TRANSITIONS,
                         FEMORAL_POSTERIOR_CENTRE, FEMORAL_FRONTAL_RADIUS,
-                        FEMORAL_CONDYLE_ANTERIOR_END, nat.CONDYLE_POSTERIOR_END,
+                        FEMORAL_CONDYLE_ANTERIOR_END, CONDYLE_POSTERIOR_END,
                         flange_top=natural.trochlea.top + 5.0 * MM)
         for name, z in (("medial", -half), ("lateral", half)))
     t = natural.trochlea
@@ -136,12 +138,12 @@ def tka_femur_spec() -> nat.FemurSpec:
     # inside it, then runs straight up the anterior flange (the natural trochlea's top and
     # outlet, the implant's flatter V)
     distal_centre = condyles[0].arc_centres()[-1]
-    trochlea = nat.TrochleaSpec(t.z, FEMORAL_RADII[-1] - FEMORAL_GROOVE_DEPTH,
+    trochlea = TrochleaSpec(t.z, FEMORAL_RADII[-1] - FEMORAL_GROOVE_DEPTH,
                                 (float(distal_centre[0]), float(distal_centre[1])), t.top,
                                 t.outlet, FEMORAL_SULCUS_ANGLE, FEMORAL_LATERAL_FLANGE_WIDTH,
                                 FEMORAL_MEDIAL_FLANGE_WIDTH, t.floor_radius, t.roll_off_radius,
                                 t.distal_fade, t.medial_extent, t.lateral_extent)
-    return nat.FemurSpec(condyles, trochlea)
+    return FemurSpec(condyles, trochlea)
 
 
 @dataclass(frozen=True)
@@ -165,12 +167,12 @@ class ButtonSpec:
         """Rise of the articular face above its peak (>= 0, toward +x)."""
         yp, zp = self.peak
         if self.design == "dome":
-            return nat._sagitta(np.hypot(y - yp, z - zp), DOME_RADIUS)
+            return sagitta(np.hypot(y - yp, z - zp), DOME_RADIUS)
         u = z - zp
         t = np.where(u >= 0.0, math.tan(ANATOMIC_LATERAL_FACET_INCLINATION),
                      math.tan(ANATOMIC_MEDIAL_FACET_INCLINATION))
         b = ANATOMIC_RIDGE_ROUNDING * t
-        return t * (np.sqrt(u * u + b * b) - b) + nat._sagitta(y - yp, ANATOMIC_SAGITTAL_RADIUS)
+        return t * (np.sqrt(u * u + b * b) - b) + sagitta(y - yp, ANATOMIC_SAGITTAL_RADIUS)
 
 
 def _button_surface(spec: ButtonSpec, fine_femur_in_patella: np.ndarray,
@@ -181,13 +183,13 @@ def _button_surface(spec: ButtonSpec, fine_femur_in_patella: np.ndarray,
     def rel(u, v):
         return spec.relief(u + yc, v + zc)
 
-    x_peak = nat._seat_heightfield(fine_femur_in_patella, rel, (yc, zc), (a, b), (1, 2, 0), +1.0)
+    x_peak = seat_heightfield(fine_femur_in_patella, rel, (yc, zc), (a, b), (1, 2, 0), +1.0)
     V, F = heightfield_sheet(a, b, resolution, lambda u, v: x_peak + rel(u, v), (1, 2, 0),
                              np.array([-1.0, 0.0, 0.0]))
     V[:, 1] += yc
     V[:, 2] += zc
     return Surface(f"patella_button_{spec.design}", "patella", V, F, UHMWPE_THICKNESS,
-                   source=f"parametric medialized {spec.design} button ({nat.ALI}, Ch5); "
+                   source=f"parametric medialized {spec.design} button ({ALI}, Ch5); "
                           f"diameter/height from {FREGLY}")
 
 
@@ -206,8 +208,8 @@ def tka_knee(patella: str = "dome", resolution: float = 1.5e-3) -> KneeModel:
     parts = nat.build_natural_parts(resolution)
     neutral = {"tibia": parts.T_tibia, "patella": parts.T_patella}
     fspec = tka_femur_spec()
-    Vf, Ff = nat.femur_sheet(fspec, resolution)
-    fine = nat.femur_sheet(fspec, min(resolution, 0.4 * MM))[0]
+    Vf, Ff = femur_sheet(fspec, resolution)
+    fine = femur_sheet(fspec, min(resolution, 0.4 * MM))[0]
     # the CoCr component is rigid: with ContactPair's in-series rule (h = h_cast + h_target)
     # the elastic layer of every implant pair is then the 5 mm of polyethylene alone
     femur = Surface("femoral_component", "femur", Vf, Ff, 0.0,
@@ -218,14 +220,14 @@ def tka_knee(patella: str = "dome", resolution: float = 1.5e-3) -> KneeModel:
     fine_t = (fine - T[:3, 3]) @ T[:3, :3]
     surfaces = {}
     for c in fspec.condyles:
-        x0 = nat._condyle_contact(c, INSERT_SLOPE)[0] - T[0, 3]
+        x0 = condyle_contact(c, INSERT_SLOPE)[0] - T[0, 3]
         z0 = c.z - T[2, 3]
 
         def h(dx, dz):
-            return (math.tan(INSERT_SLOPE) * dx + nat._sagitta(dx, INSERT_SAGITTAL_RADIUS)
-                    + nat._sagitta(dz, INSERT_CORONAL_RADIUS))
+            return (math.tan(INSERT_SLOPE) * dx + sagitta(dx, INSERT_SAGITTAL_RADIUS)
+                    + sagitta(dz, INSERT_CORONAL_RADIUS))
 
-        y0 = nat._seat_heightfield(fine_t, h, (x0, z0), (0.5 * INSERT_DISH_AP,
+        y0 = seat_heightfield(fine_t, h, (x0, z0), (0.5 * INSERT_DISH_AP,
                                                          0.5 * INSERT_DISH_ML), (0, 2, 1), -1.0)
         V, F = heightfield_sheet(0.5 * INSERT_DISH_AP, 0.5 * INSERT_DISH_ML, resolution,
                                  lambda dx, dz: y0 + h(dx, dz), (0, 2, 1),
@@ -254,6 +256,6 @@ def tka_knee(patella: str = "dome", resolution: float = 1.5e-3) -> KneeModel:
     bodies["patella"].meshes[button.name] = button
     return KneeModel(
         name=f"tka_cr_{patella}", bodies=bodies, contacts=contacts,
-        fibers=nat.build_fibers(parts.landmarks, neutral, exclude=("ACLam", "ACLpl")),
-        muscles=nat.build_muscles(parts.landmarks, neutral, parts.femur_spec),
+        fibers=build_fibers(parts.landmarks, neutral, exclude=("ACLam", "ACLpl")),
+        muscles=build_muscles(parts.landmarks, neutral, parts.femur_spec),
         side="right", neutral=neutral, citations=nat.CITATIONS + (FREGLY, JAM_RESOURCES))
