@@ -372,7 +372,7 @@ def _instance(name: str, spec: dict, base: Path, doc: Document,
 
 
 def _grand_challenge_gait(spec: dict[str, Any]) -> Any:
-    from .importers.opensim_jam import grand_challenge_gait_table
+    from .importers.grand_challenge import grand_challenge_gait_table
     if "model" not in spec:
         raise InputError("importer grand_challenge_gait needs 'model' (DM.osim: its implant "
                          "frames turn the file's poses into Grood & Suntay coordinates)")

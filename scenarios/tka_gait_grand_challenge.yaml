@@ -3,7 +3,7 @@ description: >
   The Grand Challenge subject DM's instrumented total knee replacement (Fregly et al. 2012)
   imported from its OpenSim-JAM model, all six TF coordinates prescribed from the measured
   fluoroscopic gait kinematics, PF free. The kinematics file's column labels do not match
-  its values: orchestrator.importers.opensim_jam.grand_challenge_gait_mapping records the
+  its values: orchestrator.importers.grand_challenge.grand_challenge_gait_mapping records the
   mapping worked out from DM.osim's joint and implant frames (flexion = -knee_rot_r, from 5
   deg at heel strike to 53 deg in swing), and the table importer turns each row into the
   Grood & Suntay coordinates of DM's body frames. The cycle's duration is not in the file:

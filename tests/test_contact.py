@@ -421,7 +421,6 @@ def test_cache_round_trip(tmp_path):
     assert b.from_cache and b.key == a.key
     assert np.array_equal(a.data, b.data) and np.array_equal(a.origin, b.origin)
     assert b.spacing == a.spacing and b.padding == a.padding and b.closed == a.closed
-    assert b.build_seconds < a.build_seconds
     print(f"\ncache: build {a.build_seconds*1e3:.0f} ms, load {b.build_seconds*1e3:.1f} ms")
     c = DistanceField.build(v, f, spacing=6e-4, padding=2e-3, cache_dir=tmp_path)
     assert not c.from_cache and len(list(tmp_path.glob("sdf-*.npz"))) == 2

@@ -20,9 +20,10 @@ import numpy as np
 import pytest
 
 from conftest import shared_data
-from orchestrator.importers.opensim_jam import (JamError, grand_challenge_gait_mapping,
-                                                grand_challenge_gait_pose, read_jam_frames,
-                                                read_jam_joints, read_jam_model)
+from orchestrator.importers.grand_challenge import (grand_challenge_gait_mapping,
+                                                    grand_challenge_gait_pose)
+from orchestrator.importers.opensim_jam import (JamError, read_jam_frames, read_jam_joints,
+                                                read_jam_model)
 from units.errors import InputError
 from units.knee.kinematics import tf_coordinates
 from units.knee.model import BODIES, KneeModel
