@@ -162,3 +162,19 @@ def test_the_command_line_writes_the_files(tmp_path):
                         "-o", str(tmp_path / "out2")], capture_output=True, text=True,
                        cwd=tmp_path)
     assert r.returncode == 2 and "give the strength" in r.stderr
+
+
+def test_the_shipped_laxity_study_is_the_one_the_benchmarks_measure(tmp_path):
+    """scenarios/studies/laxity, the README's end-to-end diagnosis: study.yaml is the issue's
+    laxity study that benchmarks/diagnose_suite.py times (tests/hidden_effects.py), and
+    synth.yaml its explicit twin, measured files written where study.yaml reads them."""
+    import hidden_effects as H
+    shipped = REPO / "scenarios" / "studies" / "laxity"
+    for name, explicit in (("study.yaml", False), ("synth.yaml", True)):
+        ours = yaml.safe_load((shipped / name).read_text())
+        made = yaml.safe_load(H.write_study(tmp_path, name, H.ISSUE_TRIALS, explicit).read_text())
+        assert ours == made, name
+    study, synth = (load_study(shipped / n) for n in ("study.yaml", "synth.yaml"))
+    for a, b in zip(study.trials, synth.trials):
+        assert a.measured == shipped / "data" / b.measured.name
+        assert a.scenario == b.scenario and a.channels == b.channels and a.role == b.role
