@@ -438,9 +438,10 @@ def test_synthetic_frames_mesh_lookup_and_fibre(tmp_path: Path) -> None:
 def test_synthetic_mesh_transformed_into_the_body_frame(tmp_path: Path) -> None:
     pytest.importorskip("trimesh")
     from orchestrator.importers import opensim_jam
+    from orchestrator.importers.jam_document import JamDocument
     osim = _synthetic(tmp_path, "m.stl")
     _write_stl(tmp_path / "m.stl")
-    doc = opensim_jam._Osim(osim)
+    doc = JamDocument(osim)
     meshes = opensim_jam._surfaces(doc, {"femur_r": "femur"}, None)
     v = meshes["femur_cartilage"].surface.vertices
     # (1, 0, 0) mm on frame b → a + Rz(90°)(1, 0, 0) mm = (0.01, 0.021, 0.03)
@@ -453,3 +454,19 @@ def test_not_an_opensim4_file(tmp_path: Path) -> None:
     path.write_text('<OpenSimDocument Version="30000"><Model name="x" /></OpenSimDocument>')
     with pytest.raises(JamError, match="Version >= 40000"):
         read_jam_model(path)
+
+
+def test_a_refusal_names_the_file_line_and_element(tmp_path: Path) -> None:
+    """The importer reads through osim_xml.XmlDocument, as the musculoskeletal one does: a
+    missing or malformed property is refused with the line its element starts on."""
+    pytest.importorskip("trimesh")
+    osim = _synthetic(tmp_path, "m.stl")
+    _write_stl(tmp_path / "m.stl")
+    text = osim.read_text().replace("<BodySet", "\n<BodySet")     # the ligament on line 2
+    osim.write_text(text.replace("<linear_stiffness>100</linear_stiffness>", ""))
+    with pytest.raises(JamError, match=r'synth\.osim line 2: <Blankevoort1991Ligament '
+                                       r'name="LIG1">: no <linear_stiffness>'):
+        read_jam_model(osim, geometry_dir=tmp_path)
+    osim.write_text(text.replace("<slack_length>0.05<", "<slack_length>0.05 m<"))
+    with pytest.raises(JamError, match=r"synth\.osim line 2: <slack_length>: not numbers"):
+        read_jam_model(osim, geometry_dir=tmp_path)

@@ -35,16 +35,13 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import posixpath
 import typing
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
-from xml.parsers import expat
 
 import numpy as np
 
-from units.errors import InputError
 from units.musculoskeletal.functions import (Constant, Function, LinearFunction,
                                              MultiplierFunction, PiecewiseConstantFunction,
                                              PiecewiseLinearFunction, PolynomialFunction,
@@ -56,7 +53,9 @@ from units.musculoskeletal.model import (GROUND, JOINT_TYPES, AnyPathPoint, Body
                                          PathPoint, TransformAxis)
 from units.musculoskeletal.muscles import MillardParameters
 
-__all__ = ["OsimError", "XmlDocument", "read_osim_model"]
+from .osim_xml import OsimError, XmlDocument, socket_path
+
+__all__ = ["OsimError", "read_osim_model"]
 
 MUSCLE_TYPES = ("Millard2012EquilibriumMuscle",)
 _POINT_TYPES = ("PathPoint", "ConditionalPathPoint", "MovingPathPoint")
@@ -65,83 +64,6 @@ _IGNORED_SETS = ("MarkerSet", "ContactGeometrySet", "ControllerSet", "ProbeSet")
 # Joint types whose coordinates are all rotational / all translational.
 _ROTATIONAL = ("PinJoint", "UniversalJoint", "GimbalJoint")
 _TRANSLATIONAL = ("SliderJoint",)
-
-
-class OsimError(InputError):
-    """An .osim file this importer cannot read: the message names file, line and element."""
-
-
-# ----------------------------------------------------------------------------------------
-# XML with line numbers
-# ----------------------------------------------------------------------------------------
-
-class XmlDocument:
-    """The parsed file, and the line each element starts on (expat's CurrentLineNumber;
-    ElementTree's own parser does not keep it)."""
-
-    def __init__(self, path: Path) -> None:
-        self.path = path
-        self.lines: dict[ET.Element, int] = {}
-        builder = ET.TreeBuilder()
-        parser = expat.ParserCreate()
-        parser.buffer_text = True
-
-        def start(tag: str, attrs: dict[str, str]) -> None:
-            self.lines[builder.start(tag, attrs)] = parser.CurrentLineNumber
-
-        parser.StartElementHandler = start
-        parser.EndElementHandler = builder.end
-        parser.CharacterDataHandler = builder.data
-        try:
-            parser.Parse(path.read_bytes(), True)
-        except OSError as exc:
-            raise OsimError(f"{path}: cannot read: {exc}") from exc
-        except expat.ExpatError as exc:
-            raise OsimError(f"{path.name} line {exc.lineno}: not valid XML: "
-                            f"{expat.ErrorString(exc.code)}") from None
-        self.root = builder.close()
-
-    def where(self, el: ET.Element) -> str:
-        name = el.get("name")
-        label = f"<{el.tag} name=\"{name}\">" if name else f"<{el.tag}>"
-        return f"{self.path.name} line {self.lines.get(el, '?')}: {label}"
-
-    def error(self, el: ET.Element, message: str) -> OsimError:
-        return OsimError(f"{self.where(el)}: {message}")
-
-    # -- values ------------------------------------------------------------------------
-    def text(self, el: ET.Element, tag: str) -> str | None:
-        child = el.find(tag)
-        if child is None or child.text is None or not child.text.strip():
-            return None
-        return child.text.strip()
-
-    def numbers(self, el: ET.Element, tag: str, n: int | None = None,
-                default: tuple[float, ...] | None = None) -> tuple[float, ...]:
-        text = self.text(el, tag)
-        if text is None:
-            if default is None:
-                raise self.error(el, f"no <{tag}>")
-            return default
-        child = el.find(tag)
-        try:
-            values = tuple(float(t) for t in text.split())
-        except ValueError:
-            raise self.error(child, f"not numbers: {text!r}") from None
-        if n is not None and len(values) != n:
-            raise self.error(child, f"expected {n} numbers, got {len(values)}: {text!r}")
-        return values
-
-    def number(self, el: ET.Element, tag: str, default: float | None = None) -> float:
-        return self.numbers(el, tag, 1, None if default is None else (default,))[0]
-
-    def flag(self, el: ET.Element, tag: str, default: bool) -> bool:
-        text = self.text(el, tag)
-        if text is None:
-            return default
-        if text.lower() not in ("true", "false"):
-            raise self.error(el.find(tag), f"expected true or false, got {text!r}")
-        return text.lower() == "true"
 
 
 # ----------------------------------------------------------------------------------------
@@ -214,13 +136,6 @@ def _body(doc: XmlDocument, el: ET.Element) -> Body:
 # Frames
 # ----------------------------------------------------------------------------------------
 
-def _resolve(ref: str, owner: str) -> str:
-    # OpenSim socket paths are absolute ("/bodyset/femur_r") or relative to the component
-    # that owns the socket ("..", "femur_r_offset").
-    joined = ref if ref.startswith("/") else posixpath.join(owner, ref)
-    return "/" + posixpath.normpath(joined).lstrip("/")
-
-
 class _Frames:
     """Every frame of the model by absolute component path, resolved to a body."""
 
@@ -245,12 +160,12 @@ class _Frames:
             path = f"{owner}/{fr.get('name')}"
             # a frame's relative socket path starts at the frame itself: ".." is its owner
             parent = self.doc.text(fr, "socket_parent") or ".."
-            self.offsets[path] = (fr, _resolve(parent, path))
+            self.offsets[path] = (fr, socket_path(parent, path))
             self._collect(fr, path, "components")
 
     def frame(self, ref: str, owner: str, el: ET.Element) -> Frame:
         """The frame at socket path ``ref`` (relative to ``owner``), as body + offset."""
-        path = self._lookup(_resolve(ref, owner), el, ref)
+        path = self._lookup(socket_path(ref, owner), el, ref)
         name = path.rsplit("/", 1)[-1]
         chain: list[tuple[tuple[float, ...], tuple[float, ...]]] = []
         while path not in self.bodies:

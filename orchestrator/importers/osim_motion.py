@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from orchestrator.importers.osim_model import XmlDocument
+from orchestrator.importers.osim_xml import XmlDocument
 from orchestrator.table_files import RawTable, read_sto
 from units.errors import InputError
 from units.musculoskeletal.dynamics import ExternalLoad
