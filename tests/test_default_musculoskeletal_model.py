@@ -40,6 +40,7 @@ import pytest
 
 from conftest import require_files, shared_data
 from units.musculoskeletal import default_model as dm
+from units.musculoskeletal import default_model_data as data
 from units.musculoskeletal.dynamics import ExternalLoad, inverse_dynamics
 from units.musculoskeletal.kinematics import Skeleton
 from units.musculoskeletal.model import (ConditionalPathPoint, MovingPathPoint,
@@ -111,6 +112,18 @@ def _fibre_lengths(model: MusculoskeletalModel, q: np.ndarray) -> tuple[np.ndarr
 # Names, masses, inertias
 # ----------------------------------------------------------------------------------------
 
+def test_every_number_names_its_source():
+    """Each constant the default model is built from (not the unit conversions, citation
+    strings or the tables of citations and sources themselves) has a SOURCES entry, and no
+    entry names a constant that is gone."""
+    kept = {"MM", "DEG", "CITATIONS", "SOURCES"}
+    numbers = {n for n, v in vars(data).items()
+               if n.isupper() and n not in kept and not isinstance(v, str)}
+    assert numbers - set(data.SOURCES) == set()
+    assert set(data.SOURCES) - numbers == set()
+    assert all(isinstance(text, str) and text.strip() for text in data.SOURCES.values())
+
+
 def test_names_and_order_are_gait10dof18musc(model):
     assert model.coordinate_names == COORDINATES
     assert model.body_names == BODIES
@@ -131,7 +144,7 @@ def test_names_match_subject01(model, subject):
     assert [c.kind for c in model.coordinates] == [c.kind for c in subject.coordinates]
 
 
-@pytest.mark.parametrize("mass, height", [(72.6, dm.REFERENCE_HEIGHT), (55.0, 1.60),
+@pytest.mark.parametrize("mass, height", [(72.6, data.REFERENCE_HEIGHT), (55.0, 1.60),
                                           (96.0, 1.95)])
 def test_total_mass_is_body_mass_and_inertias_are_physical(mass, height):
     model = dm.default_model(body_mass=mass, height=height)
@@ -150,7 +163,7 @@ def test_segments_are_de_levas(model):
     mass = model.total_mass
     bodies = {b.name: b for b in model.bodies}
     joints = {j.name: j for j in model.joints}
-    thigh, shank, foot = (dm.DE_LEVA_MALE[k] for k in ("thigh", "shank", "foot"))
+    thigh, shank, foot = (data.DE_LEVA_MALE[k] for k in ("thigh", "shank", "foot"))
     assert bodies["femur_r"].mass == pytest.approx(thigh.mass * mass)
     assert bodies["femur_r"].mass_center[1] == pytest.approx(-thigh.com * thigh.length)
     assert joints["knee_r"].parent.translation[1] == pytest.approx(-thigh.length)
@@ -175,10 +188,10 @@ def test_segments_are_de_levas(model):
     np.testing.assert_allclose(inertia, np.diag([longitudinal, sagittal, transverse]),
                                atol=1e-12)
 
-    trunk = sum(dm.DE_LEVA_MALE[k].mass for k in ("head", "upper_trunk", "middle_trunk"))
-    arms = 2 * sum(dm.DE_LEVA_MALE[k].mass for k in ("upper_arm", "forearm", "hand"))
+    trunk = sum(data.DE_LEVA_MALE[k].mass for k in ("head", "upper_trunk", "middle_trunk"))
+    arms = 2 * sum(data.DE_LEVA_MALE[k].mass for k in ("upper_arm", "forearm", "hand"))
     assert bodies["torso"].mass == pytest.approx((trunk + arms) * mass)
-    assert bodies["pelvis"].mass == pytest.approx(dm.DE_LEVA_MALE["lower_trunk"].mass * mass)
+    assert bodies["pelvis"].mass == pytest.approx(data.DE_LEVA_MALE["lower_trunk"].mass * mass)
 
 
 def test_the_soles_are_on_the_ground_at_the_default_pose(model):
@@ -210,7 +223,7 @@ def test_the_flexion_axis_rolls_back_at_constant_height(model):
     c, s = np.cos(theta), np.sin(theta)
     axis = -np.stack([c * p[:, 0] + s * p[:, 1], -s * p[:, 0] + c * p[:, 1]], axis=1)
     np.testing.assert_allclose(axis[:, 1], 0.0, atol=1e-6)
-    np.testing.assert_allclose(axis[:, 0], dm.ROLLBACK * theta / dm.ROLLBACK_SPAN, atol=1e-6)
+    np.testing.assert_allclose(axis[:, 0], data.ROLLBACK * theta / data.ROLLBACK_SPAN, atol=1e-6)
 
 
 def test_the_patella_keeps_its_tendon_length_and_rides_the_trochlea(model):
@@ -221,9 +234,9 @@ def test_the_patella_keeps_its_tendon_length_and_rides_the_trochlea(model):
     patella = vasti.points[-1]
     assert isinstance(patella, MovingPathPoint) and patella.body == "tibia_r"
     fx, fy = _knee_splines(model)
-    tuberosity = np.array([dm.TUBEROSITY_ANTERIOR,
-                           -dm.FLEXION_FACET_RADIUS - dm.TUBEROSITY_BELOW_PLATEAU])
-    centre = np.asarray(dm.TROCHLEAR_GROOVE_CENTRE)
+    tuberosity = np.array([data.TUBEROSITY_ANTERIOR,
+                           -data.FLEXION_FACET_RADIUS - data.TUBEROSITY_BELOW_PLATEAU])
+    centre = np.asarray(data.TROCHLEAR_GROOVE_CENTRE)
     for theta, tol in ((np.linspace(-140, 10, 151) * DEG, 1e-4),
                        (np.arange(-140, 10.5, 10) * DEG, 1e-9)):
         local = np.stack([patella.x_location.value(theta), patella.y_location.value(theta)], 1)
@@ -234,13 +247,13 @@ def test_the_patella_keeps_its_tendon_length_and_rides_the_trochlea(model):
             return shift + np.hstack([c * v[:, :1] - s * v[:, 1:],
                                       s * v[:, :1] + c * v[:, 1:]])
 
-        gap = np.linalg.norm(local - tuberosity, axis=1) - dm.PATELLA_TO_TUBEROSITY
+        gap = np.linalg.norm(local - tuberosity, axis=1) - data.PATELLA_TO_TUBEROSITY
         np.testing.assert_allclose(gap, 0.0, atol=tol)
         in_knee = to_knee(local)
         on_circle = in_knee[:, 1] < centre[1]
         radius = np.linalg.norm(in_knee[on_circle] - centre, axis=1)
-        np.testing.assert_allclose(radius, dm.PATELLA_TRACK_RADIUS, atol=tol)
-        np.testing.assert_allclose(in_knee[~on_circle, 0], centre[0] + dm.PATELLA_TRACK_RADIUS,
+        np.testing.assert_allclose(radius, data.PATELLA_TRACK_RADIUS, atol=tol)
+        np.testing.assert_allclose(in_knee[~on_circle, 0], centre[0] + data.PATELLA_TRACK_RADIUS,
                                    atol=tol)
 
 
@@ -324,13 +337,13 @@ def test_moment_arms_are_minus_the_length_derivative(model):
 # Fibre lengths
 # ----------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("height", [dm.REFERENCE_HEIGHT, 1.9])
+@pytest.mark.parametrize("height", [data.REFERENCE_HEIGHT, 1.9])
 def test_fibres_work_on_the_force_length_curve_in_the_design_activities(height):
     """Rigid-tendon fibres (l_M = √(h² + (l_MT − l_TS)²), OpenSim's static optimization)
     stay within 0.5-1.6 optimal lengths in walking and the lunge, at any height; in seated
     knee extension (hips at 90°) the vasti, which hold the leg, do too."""
     model = dm.default_model(height=height)
-    for name, frames in dm.DESIGN_ACTIVITIES.items():
+    for name, frames in data.DESIGN_ACTIVITIES.items():
         length, fibre = _fibre_lengths(model, dm.design_poses(model, frames))
         assert length.min() > 0
         assert 0.5 < fibre.min() and fibre.max() < 1.6, (name, fibre.min(0), fibre.max(0))
@@ -351,7 +364,7 @@ def test_fibres_work_on_the_force_length_curve_in_subject01_walk(model):
 
 def test_height_scales_the_geometry_and_not_the_masses(model):
     tall = dm.default_model(height=1.9)
-    s = 1.9 / dm.REFERENCE_HEIGHT
+    s = 1.9 / data.REFERENCE_HEIGHT
     q = _pose(model, 3, hip_flexion_r=[0, 30, 70], knee_angle_r=[0, -45, -100],
               ankle_angle_r=[0, 10, -20])
     a, b = MusclePaths(model).evaluate(q), MusclePaths(tall).evaluate(q)
