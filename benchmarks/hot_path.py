@@ -7,7 +7,7 @@ import tempfile
 import timeit
 from pathlib import Path
 
-from orchestrator import fmu as kfmu  # installed pythonfmu before any FMU
+import orchestrator.fmu  # noqa: F401  (installs pythonfmu before any FMU)
 from orchestrator.run import build_execution
 from orchestrator.scenario import load_scenario
 

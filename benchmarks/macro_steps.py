@@ -14,7 +14,7 @@ from pathlib import Path
 # build below is a real cold build and the user's cache is left alone
 _TMP = Path(tempfile.mkdtemp(prefix="kneecosim_bench_"))
 
-from orchestrator import fmu as kfmu  # noqa: E402  (installed pythonfmu before any FMU)
+import orchestrator.fmu  # noqa: E402,F401  (installs pythonfmu before any FMU)
 from orchestrator.run import run_scenario  # noqa: E402
 from fmus.build import build_fmu  # noqa: E402
 

@@ -229,7 +229,6 @@ def test_quiet_is_silent_on_success(tmp_path):
 
 
 def test_help_and_version_say_what_a_newcomer_needs(capsys):
-    from orchestrator import cli
     r = kneecosim("--help", cwd=REPO)
     assert "``" not in r.stdout and "Exit codes" in r.stdout
     assert "kneecosim: specimen-specific knee mechanics" in r.stdout

@@ -12,7 +12,6 @@ import h5py
 import numpy as np
 import pytest
 
-from orchestrator.connections import ConnectionError_
 from orchestrator.execution import RunFailed
 from orchestrator.results import read_results
 from orchestrator.run import run_scenario

@@ -440,7 +440,8 @@ class MuscleSet:
 
         self.bodies = tuple(bodies)
         self.body_index = {b: i for i, b in enumerate(bodies)}
-        self._nb, self._n_m = nb, n_m = len(bodies), len(self.paths)
+        nb = len(bodies)
+        self._nb, self._n_m = nb, len(self.paths)
         offsets = np.cumsum([0] + [len(v) for v in local])
         n_local = int(offsets[-1])
         self._n_slots = n_slots = len(slot_rows)

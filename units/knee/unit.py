@@ -54,7 +54,8 @@ SOLVERS = ("explicit", "quasi_static")
 #: matched ones, in mechanism order.
 _PARAMETER_ORDER = (
     "condition", "prescribe", "solver", "equilibrium_tolerance", "gravity.x", "gravity.y",
-    "gravity.z", "mass_scaling", "numerical_damping", "undamped", "time_step_safety", "max_substeps", "friction",
+    "gravity.z", "mass_scaling", "numerical_damping", "undamped", "time_step_safety",
+    "max_substeps", "friction",
     "contact_damping", "youngs_modulus", "poissons_ratio", "distance_field_cache",
     "distance_field_spacing", "quadriceps_mode", "quadriceps_stiffness",
     "quadriceps_servo_damping", "ankle_distance", "kinetic_energy_limit")

@@ -121,11 +121,12 @@ class StaticOptimizationUnit(Unit):
                       "VI", FARAHMAND1998, min=0.0, max=1.0),
             Parameter("vasti.VL_share", VASTI_SPLIT["VL"], "1", "share of a lumped vasti force on "
                       "VL", FARAHMAND1998, min=0.0, max=1.0),
-            Parameter("hamstrings.SM_share", HAMSTRINGS_MEDIAL_SHARE, "1", "share of a lumped hamstrings "
-                      "force on the knee's SM (medial hamstrings); the rest on BF", WARD2009,
+            Parameter("hamstrings.SM_share", HAMSTRINGS_MEDIAL_SHARE, "1",
+                      "share of a lumped hamstrings force on the knee's SM (medial "
+                      "hamstrings); the rest on BF", WARD2009, min=0.0, max=1.0),
+            Parameter("gastroc.Gmed_share", GASTROCNEMIUS_MEDIAL_SHARE, "1",
+                      "share of a lumped gastrocnemius force on its medial head", WARD2009,
                       min=0.0, max=1.0),
-            Parameter("gastroc.Gmed_share", GASTROCNEMIUS_MEDIAL_SHARE, "1", "share of a lumped gastrocnemius "
-                      "force on its medial head", WARD2009, min=0.0, max=1.0),
         )
         inputs = tuple(Port(f"coordinate.{c.name}", units[c.name], f"{c.name} ({c.kind})",
                             float(c.default_value)) for c in m.coordinates)
