@@ -243,7 +243,8 @@ INSALL = ("Insall J, Salvati E. Patella position in the normal knee joint. Radio
           "1971;101:101-104")
 PERRY = ("Perry J, Burnfield JM. Gait Analysis: Normal and Pathological Function, 2nd ed. "
          "SLACK, 2010")
-KNEE_UNIT = "as the knee unit's embedded natural knee (units/knee/geometry/natural.py)"
+KNEE_UNIT = ("as the knee unit's embedded natural knee "
+             "(units/knee/geometry/natural_dimensions.py)")
 
 #: what a run on the default model should cite: keys of units/references.bib for DE_LEVA,
 #: DELP, YAMAGUCHI_ZAJAC, WARD and ARNOLD
