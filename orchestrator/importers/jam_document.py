@@ -228,12 +228,7 @@ class JamDocument(XmlDocument):
 
     # -- joints --------------------------------------------------------------------------
     def _joint(self, el: ET.Element) -> JamJoint:
-        jname = el.get("name")
-        owner = f"/jointset/{jname}"
-        parent_ref = self.text(el, "socket_parent_frame")
-        child_ref = self.text(el, "socket_child_frame")
-        if parent_ref is None or child_ref is None:
-            raise self.error(el, "no socket_parent_frame / socket_child_frame")
+        owner, parent_ref, child_ref = self.joint_sockets(el)
         parent_body, X_p = self.frame(parent_ref, owner, el)
         child_body, X_c = self.frame(child_ref, owner, el)
         coords: dict[str, JamCoordinate] = {}
@@ -258,7 +253,8 @@ class JamDocument(XmlDocument):
             else:
                 fname, coefs = fn.tag, ()
             axes.append(TransformAxis(ta.get("name"), names, axis, fname, coefs))
-        return JamJoint(jname, el.tag, parent_body, child_body, X_p, X_c, coords, tuple(axes))
+        return JamJoint(el.get("name"), el.tag, parent_body, child_body, X_p, X_c, coords,
+                        tuple(axes))
 
     # -- the body tree -------------------------------------------------------------------
     def ancestors(self, body: str) -> list[str]:

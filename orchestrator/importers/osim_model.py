@@ -208,11 +208,7 @@ def _xyz_angles(R: np.ndarray) -> tuple[float, float, float]:
 
 def _joint(doc: XmlDocument, el: ET.Element, frames: _Frames) -> Joint:
     name = el.get("name")
-    owner = f"/jointset/{name}"
-    parent_ref = doc.text(el, "socket_parent_frame")
-    child_ref = doc.text(el, "socket_child_frame")
-    if parent_ref is None or child_ref is None:
-        raise doc.error(el, "no socket_parent_frame / socket_child_frame")
+    owner, parent_ref, child_ref = doc.joint_sockets(el)
     if doc.flag(el, "reverse", False):
         raise doc.error(el, "reversed joints are not supported")
     axes = _spatial_transform(doc, el) if el.tag == "CustomJoint" else ()

@@ -53,6 +53,14 @@ class XmlDocument:
                             f"{expat.ErrorString(exc.code)}") from None
         self.root = builder.close()
 
+    def joint_sockets(self, el: ET.Element) -> tuple[str, str, str]:
+        """A joint's component path and the socket paths of its parent and child frames."""
+        parent = self.text(el, "socket_parent_frame")
+        child = self.text(el, "socket_child_frame")
+        if parent is None or child is None:
+            raise self.error(el, "no socket_parent_frame / socket_child_frame")
+        return f"/jointset/{el.get('name')}", parent, child
+
     def where(self, el: ET.Element) -> str:
         name = el.get("name")
         label = f"<{el.tag} name=\"{name}\">" if name else f"<{el.tag}>"
