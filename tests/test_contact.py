@@ -11,7 +11,8 @@ from scipy.integrate import quad
 from scipy.spatial import Delaunay
 
 from units.knee.contact import ContactModel, confined_modulus, damping_estimate, stiffness_estimate
-from units.knee.distance_field import DistanceField, cache_key, mesh_signed_distance
+from units.knee.distance_field import DistanceField, cache_key
+from units.knee.mesh_distance import mesh_signed_distance
 from units.knee.model import ContactPair, Surface
 
 E_CART, NU_CART = 10e6, 0.45          # Lenhart2015 cartilage

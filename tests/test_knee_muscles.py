@@ -10,6 +10,7 @@ import pytest
 from units.knee import muscles as mu
 from units.knee.dynamics import Pose
 from units.knee.model import MusclePath, WrapCylinder
+from units.knee.wrapping import wrap_cylinder
 
 RNG = np.random.default_rng(20240611)
 
@@ -120,7 +121,7 @@ def knee_like_set(helical: bool = True):
     P3, S3 = np.array([-0.08, -0.215, -dz]), np.array([0.07, -0.213, 0.5 * dz])
 
     def side_that_wraps(P, S, c, a, r):
-        sides = [s for s in (1, -1) if mu.wrap_cylinder(P, S, c, a, r, s).engaged[0]]
+        sides = [s for s in (1, -1) if wrap_cylinder(P, S, c, a, r, s).engaged[0]]
         assert len(sides) == 1
         return sides[0]
 
@@ -262,7 +263,7 @@ def test_wrap_length_is_two_tangents_plus_arc():
 def test_asymmetric_wrap_matches_a_brute_force_shortest_path():
     P, S = np.array([-0.07, 0.03, 0.0]), np.array([0.05, -0.045, 0.0])
     for side in (1, -1):
-        wrap = mu.wrap_cylinder(P, S, np.zeros(3), np.array([0.0, 0.0, 1.0]), R_CYL, side)
+        wrap = wrap_cylinder(P, S, np.zeros(3), np.array([0.0, 0.0, 1.0]), R_CYL, side)
         if not wrap.engaged[0]:
             continue
         cyl = WrapCylinder("ground", np.zeros(3), np.array([0.0, 0.0, 1.0]), R_CYL, side)
@@ -342,7 +343,7 @@ def test_net_force_on_the_cylinder_body_is_the_sum_of_the_tangent_pulls():
     femur = random_pose()
     c_g, a_g = np.array([0.0, 0.0, 0.0]), unit(np.array([0.1, -0.2, 1.0]))
     P, S = np.array([-0.1, -0.012, -0.01]), np.array([0.1, -0.011, 0.03])
-    side = next(s for s in (1, -1) if mu.wrap_cylinder(P, S, c_g, a_g, R_CYL, s).engaged[0])
+    side = next(s for s in (1, -1) if wrap_cylinder(P, S, c_g, a_g, R_CYL, s).engaged[0])
     cyl = WrapCylinder("femur", local(femur, c_g), local_dir(femur, a_g), R_CYL, side)
     ms = mu.MuscleSet([MusclePath("G", (("ground", P), ("tibia", S)), (cyl,))])
     st = ms.evaluate({"femur": femur, "tibia": mu.FixedPose()})
@@ -389,7 +390,7 @@ def test_candidate_cylinders_on_different_bodies():
     femur, tibia = random_pose(), random_pose()
     z = unit(np.array([0.1, 0.2, 1.0]))
     P, S = np.array([-0.1, -0.012, -0.01]), np.array([0.1, -0.011, 0.02])
-    side = next(s for s in (1, -1) if mu.wrap_cylinder(P, S, np.zeros(3), z, R_CYL, s).engaged[0])
+    side = next(s for s in (1, -1) if wrap_cylinder(P, S, np.zeros(3), z, R_CYL, s).engaged[0])
     idle = WrapCylinder("femur", local(femur, np.array([0.0, 0.5, 0.0])), local_dir(femur, z),
                         R_CYL, side)
     used = WrapCylinder("tibia", local(tibia, np.zeros(3)), local_dir(tibia, z), R_CYL, side)

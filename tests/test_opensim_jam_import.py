@@ -48,7 +48,7 @@ def dm() -> KneeModel:
 
 def _signed_distance(points: np.ndarray, vertices: np.ndarray, faces: np.ndarray) -> np.ndarray:
     # The knee unit's own exact distance: positive on the side the mesh normals point to.
-    from units.knee.distance_field import mesh_signed_distance
+    from units.knee.mesh_distance import mesh_signed_distance
     return mesh_signed_distance(vertices, faces, points)[0]
 
 
