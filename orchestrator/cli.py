@@ -485,7 +485,9 @@ def parser() -> argparse.ArgumentParser:
                    help="run the fit trials under the explicit knee at the fitted strengths "
                    "and correct the fit for what the quasi-static one leaves out: auto "
                    "(default) where the fit is left beyond noise or an interval is not borne "
-                   "out by the misfit, always, or never")
+                   "out by the misfit, always, or never; the same for the held-out trials' "
+                   "gain: auto judges under the explicit knee a held-out trial the cause "
+                   "leaves beyond noise, always every one")
     q.add_argument("--quiet", action="store_true", help="no progress bar")
     with_set(q)
     q.set_defaults(func=cmd_diagnose)

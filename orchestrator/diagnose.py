@@ -56,7 +56,10 @@ The method, in the order it runs (every model evaluation through the log and the
    ranking: a high index with a clearly worse fit means the data separate them only through
    the model's nonlinearity.
 5. **Gain** on the holdout trials only: 1 − RMS_after/RMS_before of their normalized residual,
-   with a bootstrap 95 % interval over their compared values. A cause found that no holdout
+   with a bootstrap 95 % interval over their compared values. A held-out trial that the
+   quasi-static knee, with the cause, still predicts beyond noise is run again under the
+   explicit knee, the model of record, before and after alike, and judged by it
+   (``holdout_check``; ``explicit_check`` ``never`` leaves it be). A cause found that no holdout
    trial shows (none held out, or their baseline within noise, so a gain could not confirm
    it): the trial or channels of the menu where the extended model moves the prediction
    most are named (``separating.gain_trial``): measured, seed 1, a posterior capsule 40 %
@@ -87,10 +90,10 @@ from .diagnosis_statistics import (
     beyond_noise,
     channel_report,
     collinearity,
-    gain,
     score_test,
 )
 from .evaluator import Evaluator
+from . import holdout_check
 from .fitting import Fit, Problem, design, fit
 from .pool import make_pool
 from .profile_likelihood import Profile
@@ -160,6 +163,9 @@ class Diagnosis:
     profile_moved: tuple[float, float] | None = None
     #: the fit checked, and perhaps corrected, under the explicit knee (``solver_gap``)
     solver_gap: Gap | None = None
+    #: per held-out trial judged under the explicit knee, the overrides that solve it so
+    #: in place of the diagnosis's (``holdout_check``)
+    trial_overrides: dict[str, list[str]] = field(default_factory=dict)
 
 
 _TODAY: dict[tuple[str, str], list[tuple[str, dict[str, Any]]]] = {}
@@ -294,15 +300,22 @@ class Diagnoser:
         fit_report = channel_report(self.fit_models, base, after)
         before_runs = {m.name: r for m, r in zip(self.fit_models, base)}
         after_runs = {m.name: r for m, r in zip(self.fit_models, after)}
+        judged = None
         if self.holdout_models:
             ha = self._final_runs(self.holdout_models, causes) if causes else hb
+            holdout = holdout_check.report(self.holdout_models, hb, ha)
+            if causes and not isinstance(ha, str) and self.explicit_check != "never":
+                judged = self.judge_holdout(causes, hb, ha)
+                if judged.overrides:
+                    quasi_static = {k: holdout[k] for k in
+                                    ("rms_normalized_before", "rms_normalized_after", "gain")}
+                    hb, ha = judged.before, judged.after
+                    holdout = {**holdout_check.report(self.holdout_models, hb, ha),
+                               "quasi_static": quasi_static}
+                holdout["trials"] = judged.trials
             before_runs.update({m.name: r for m, r in zip(self.holdout_models, hb)})
-            if isinstance(ha, str):
-                holdout = _unrun(self.holdout_models, hb, ha)
-            else:
-                holdout = channel_report(self.holdout_models, hb, ha)
+            if not isinstance(ha, str):
                 after_runs.update({m.name: r for m, r in zip(self.holdout_models, ha)})
-                holdout.update(gain(self.holdout_models, hb, ha))
         if ambiguous:
             separating = self.separate(causes[0], [f for f in fits
                                                    if f.candidate.id in ambiguous])
@@ -319,7 +332,22 @@ class Diagnoser:
                                                          *self.holdout_models]},
             holdout_proposal=proposal, batches=self.ev.batches,
             solver_resolution=resolution, interval_check=settled.checked,
-            profiles=settled.profiled, profile_moved=settled.moved, solver_gap=gap)
+            profiles=settled.profiled, profile_moved=settled.moved, solver_gap=gap,
+            trial_overrides=judged.overrides if judged is not None else {})
+
+    def judge_holdout(self, causes: Sequence[Fit], before: list, after: list
+                      ) -> holdout_check.Judged:
+        """The held-out trials the quasi-static knee leaves beyond noise with the cause (or,
+        ``explicit_check`` ``always``, every one) judged under the explicit knee
+        (``holdout_check``)."""
+        sets = [s for _, s in _jobs(self.holdout_models,
+                                    [(c.candidate, c.values) for c in causes])]
+
+        def batch(jobs: list) -> list:
+            self.ev.expect(len(jobs))
+            return self.ev.batch(jobs)
+        return holdout_check.judge(self.holdout_models, before, after, sets, batch,
+                                   every=self.explicit_check == "always")
 
     def explicit(self, causes: list[Fit], settled: Settled, phi: float) -> Gap | None:
         """The fit checked under the explicit knee and corrected for the gap
@@ -541,15 +569,6 @@ def _jobs(models: Sequence[TrialModel], setting: Sequence[tuple[Candidate, dict]
         for k, sets in enumerate(candidate_sets(models, candidate, values)):
             per_trial[k] += sets
     return list(zip(models, per_trial))
-
-
-def _unrun(models: Sequence[TrialModel], before: Sequence[dict], error: str
-           ) -> dict[str, Any]:
-    """The holdout report when the extended model cannot run a holdout trial (the
-    quasi-static knee can fail where a fitted strength is strong): the "before" kept, no
-    "after", no gain, and why."""
-    return {**channel_report(models, before, None), "gain": None, "gain_ci95": None,
-            "informative": None, "error": error}
 
 
 def diagnose(study: Study, output: Path, *, workers: int = 2, scheduler: str | None = None,

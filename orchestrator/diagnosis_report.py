@@ -362,6 +362,7 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
                   f"Normalized RMS {h['rms_normalized_before']:.2f} → "
                   f"{h['rms_normalized_after']:.2f}: gain {h['gain']:.1%} (95 % "
                   f"{h['gain_ci95'][0]:.1%} to {h['gain_ci95'][1]:.1%})."]
+        lines += _judged_lines(h)
         if not h["informative"]:
             lines += ["", "The held-out trials are within noise before the change: they do "
                       "not show the misfit, so their gain cannot confirm the cause; hold out "
@@ -375,6 +376,30 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
                     else "") + "." if d.failed else ""), ""]
     lines += [f"![{f}]({f})" for f in figures]
     return "\n".join(lines) + "\n"
+
+
+def _judged_lines(holdout: dict[str, Any]) -> list[str]:
+    """Which held-out trials were judged under the explicit knee (``holdout_check``), with
+    both solvers' figures; those it could not run."""
+    trials = holdout.get("trials") or {}
+    judged = [(t, e) for t, e in trials.items() if e["solver"] == "explicit"]
+    lines = []
+    if judged:
+        def fig(f: dict[str, Any]) -> str:
+            return f"{f['rms_normalized_before']:.2f} → {f['rms_normalized_after']:.2f}"
+        where = "; ".join(f"{t}: {fig(e['quasi_static'])} × noise quasi-statically, "
+                          f"{fig(e['explicit'])} explicitly" for t, e in judged)
+        q = holdout["quasi_static"]
+        lines += ["", "With the cause, the quasi-static knee still predicted "
+                  f"{'this trial' if len(judged) == 1 else 'these trials'} beyond noise, so "
+                  "before and after alike are the explicit knee's (the model of record; "
+                  f"`extended/` solves {'it' if len(judged) == 1 else 'them'} so): {where}. "
+                  f"Quasi-static, the held-out trials went {fig(q)}, gain {q['gain']:.1%}."]
+    failed = [(t, e["error"]) for t, e in trials.items() if e["error"]]
+    if failed:
+        lines += ["", "The explicit knee could not run " + "; ".join(
+            f"{t} ({why})" for t, why in failed) + ": its quasi-static figures are kept."]
+    return lines
 
 
 def _figures(d: "Diagnosis", models: Sequence[TrialModel], output: Path,
@@ -448,7 +473,8 @@ def write_extended(d: "Diagnosis", models: Sequence[TrialModel], output: Path,
     for m, sets in zip(models, cause_sets):
         doc = yaml.safe_load(m.trial.scenario.read_text())
         doc = _absolute(doc, m.trial.scenario.parent)
-        for item in [*m.trial.overrides, *solver_overrides, *sets]:
+        solved = d.trial_overrides.get(m.name, solver_overrides)
+        for item in [*m.trial.overrides, *solved, *sets]:
             key, _, value = item.partition("=")
             instance, _, name = key.partition(".")
             doc["units"][instance].setdefault("parameters", {})[name] = yaml.safe_load(value)

@@ -93,6 +93,25 @@ def test_a_torn_acl_is_named_sized_and_gains_on_the_holdout(tmp_path, monkeypatc
     assert 0.0 < max(gap.rounds[0].gap.values()) < 1.0
     assert gap.ended == "within" and not gap.corrected
     assert checked.causes[0].values == {"fraction": cause["parameters"]["fraction"]["value"]}
+    # the held-out trial, within noise with the cause, judged quasi-statically; asked, under
+    # the explicit knee before and after alike, and extended/ solves it so and gives its
+    # "after" (the FMUs' explicit knee is the one the diagnosis ran)
+    assert doc["holdout"]["trials"]["holdout15"]["solver"] == "quasi_static"
+    judged = checked.holdout["trials"]["holdout15"]
+    assert judged["solver"] == "explicit" and not judged["explicit"]["beyond_noise_after"]
+    assert judged["quasi_static"]["rms_normalized_after"] == pytest.approx(
+        doc["holdout"]["rms_normalized_after"])
+    assert checked.holdout["gain"] > 0.5 and checked.holdout["gain_ci95"][0] > 0.0
+    held = yaml.safe_load((tmp_path / "out" / "extended" / "holdout15.yaml").read_text())
+    assert held["units"]["knee"]["parameters"]["solver"] == "explicit"
+    run_scenario(tmp_path / "out" / "extended" / "holdout15.yaml", tmp_path / "held.h5")
+    model = trial_model(study.trials[1], ["knee.solver=quasi_static"])
+    after = model.reduce(model.read(tmp_path / "held.h5"))
+    for c in model.channels:
+        rms = float(np.sqrt(np.mean((model.compare.y[c.name] - after[c.name]) ** 2)))
+        assert rms == pytest.approx(
+            checked.holdout["channels"][f"holdout15:{c.name}"]["rms_after"], rel=1e-6,
+            abs=1e-12)
     # without its holdout, the diagnosis names the trial that would show the gain
     alone = tmp_path / "alone"
     alone.mkdir()
