@@ -395,6 +395,13 @@ def _judged_lines(holdout: dict[str, Any]) -> list[str]:
                   "before and after alike are the explicit knee's (the model of record; "
                   f"`extended/` solves {'it' if len(judged) == 1 else 'them'} so): {where}. "
                   f"Quasi-static, the held-out trials went {fig(q)}, gain {q['gain']:.1%}."]
+        left = [t for t, e in judged if e["explicit"]["beyond_noise_after"]]
+        if left:
+            lines.append(f"\nUnder the explicit knee too, {', '.join(left)} "
+                         f"{'is' if len(left) == 1 else 'are'} left beyond noise: that part "
+                         "is neither the cause's nor the quasi-static approximation's (where a "
+                         "hold has two equilibria, which one the knee rests in depends on how it "
+                         "moves into it: its damping, mass scaling and friction).")
     failed = [(t, e["error"]) for t, e in trials.items() if e["error"]]
     if failed:
         lines += ["", "The explicit knee could not run " + "; ".join(

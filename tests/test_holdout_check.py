@@ -73,6 +73,10 @@ def test_only_a_trial_left_beyond_noise_is_judged_again_and_by_the_explicit_knee
     assert (f"a: {q['rms_normalized_before']:.2f} → {q['rms_normalized_after']:.2f} × noise "
             f"quasi-statically, {e['rms_normalized_before']:.2f} → "
             f"{e['rms_normalized_after']:.2f} explicitly") in text and "this trial" in text
+    assert "Under the explicit knee too" not in text       # a is within noise explicitly
+    ta["explicit"]["beyond_noise_after"] = True
+    assert "Under the explicit knee too, a is left beyond noise" in "\n".join(_judged_lines(
+        {**judged, "trials": j.trials, "quasi_static": quasi}))
     assert "b:" not in text
 
 
