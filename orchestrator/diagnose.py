@@ -82,7 +82,7 @@ from scipy import stats
 
 from units.errors import InputError
 
-from .candidates import Candidate, instance_todays, select, study_catalog, switch_on
+from .candidates import Candidate, select, study_catalog
 from .cause_intervals import Settled, settle
 from .diagnosis_statistics import (
     ALPHA,
@@ -97,11 +97,11 @@ from . import holdout_check
 from .fitting import Fit, Problem, design, fit
 from .pool import make_pool
 from .profile_likelihood import Profile
-from .scenario import load_scenario
 from .separating import difference, gain_trial, menu, telling
 from .solver_gap import Gap, correct, explicit_twin, needed
 from .solver_resolution import resolution, tighter
 from .study import Study
+from .switched import setting_jobs
 from .trial_model import EvaluationCache, TrialModel, evaluate, trial_model
 
 STEP = 0.1
@@ -168,22 +168,6 @@ class Diagnosis:
     trial_overrides: dict[str, list[str]] = field(default_factory=dict)
 
 
-_TODAY: dict[tuple[str, str], list[tuple[str, dict[str, Any]]]] = {}
-
-
-def candidate_sets(models: Sequence[TrialModel], candidate: Candidate,
-                   values: dict[str, float]) -> list[list[str]]:
-    """Per trial, the --set overrides that switch ``candidate`` on at ``values``."""
-    out = []
-    for m in models:
-        key = (m.key(()), candidate.unit)
-        if key not in _TODAY:
-            _TODAY[key] = instance_todays(load_scenario(
-                m.trial.scenario, [*m.trial.overrides, *m.overrides]), candidate.unit)
-        out.append(switch_on(_TODAY[key], candidate, values))
-    return out
-
-
 def _diverse(ranked: Sequence[Score], n: int, per_structure: int = PER_STRUCTURE
              ) -> list[Score]:
     """The first ``n`` of ``ranked``, at most ``per_structure`` of them on one structure (a
@@ -226,7 +210,7 @@ class Diagnoser:
              ) -> list[list[dict[str, np.ndarray]] | str]:
         """For each setting (a list of (candidate, values) switched on together), one run per
         trial; a setting whose run failed gives the error text."""
-        jobs = [job for setting in settings for job in _jobs(models, setting)]
+        jobs = [job for setting in settings for job in setting_jobs(models, setting)]
         self.ev.expect(len(jobs))
         flat = self.ev.batch(jobs)
         out = []
@@ -340,7 +324,7 @@ class Diagnoser:
         """The held-out trials the quasi-static knee leaves beyond noise with the cause (or,
         ``explicit_check`` ``always``, every one) judged under the explicit knee
         (``holdout_check``)."""
-        sets = [s for _, s in _jobs(self.holdout_models,
+        sets = [s for _, s in setting_jobs(self.holdout_models,
                                     [(c.candidate, c.values) for c in causes])]
 
         def batch(jobs: list) -> list:
@@ -523,7 +507,7 @@ class Diagnoser:
         are left out."""
         trials = menu([*self.fit_models, *self.holdout_models])
         jobs = [*((m, []) for m in trials),
-                *_jobs(trials, [(c.candidate, c.values) for c in causes])]
+                *setting_jobs(trials, [(c.candidate, c.values) for c in causes])]
         self.ev.expect(len(jobs))
         flat = self.ev.batch(jobs)
         ran = [(m, b, a) for m, b, a in zip(trials, flat[:len(trials)], flat[len(trials):])
@@ -559,16 +543,6 @@ class Diagnoser:
                                   "menu": {n: w["rms_difference_in_noise"]
                                            for n, w in where.items()}}
         return out
-
-
-def _jobs(models: Sequence[TrialModel], setting: Sequence[tuple[Candidate, dict]]
-          ) -> list[tuple[TrialModel, list[str]]]:
-    """One evaluation per trial with every (candidate, values) of ``setting`` switched on."""
-    per_trial: list[list[str]] = [[] for _ in models]
-    for candidate, values in setting:
-        for k, sets in enumerate(candidate_sets(models, candidate, values)):
-            per_trial[k] += sets
-    return list(zip(models, per_trial))
 
 
 def diagnose(study: Study, output: Path, *, workers: int = 2, scheduler: str | None = None,

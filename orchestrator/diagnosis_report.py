@@ -460,7 +460,7 @@ def _absolute(value: Any, base: Path) -> Any:
 
 def write_extended(d: "Diagnosis", models: Sequence[TrialModel], output: Path,
                    solver_overrides: Sequence[str]) -> list[Path]:
-    from .diagnose import candidate_sets
+    from .switched import candidate_sets
     folder = output / "extended"
     folder.mkdir(parents=True, exist_ok=True)
     written = []

@@ -209,7 +209,7 @@ def signal(case: Case, folder: Path) -> float:
     """Σ((model with the hidden effect − model without)/s)² over the fit trials' compared
     values, the quasi-static model's own: how far beyond noise the effect is."""
     from orchestrator.candidates import knee_candidates
-    from orchestrator.diagnose import candidate_sets
+    from orchestrator.switched import candidate_sets
     from orchestrator.execution import RunFailed
     from orchestrator.fitting import Problem
     from orchestrator.study import load_study
