@@ -17,6 +17,7 @@ from .diagnosis_statistics import beyond_noise
 from .interval_check import FACTOR as FACTOR_CHECK
 from .labels import display_unit
 from .solver_resolution import FACTOR, limiting
+from .switched import candidate_sets
 from .trial_model import TrialModel
 
 if TYPE_CHECKING:
@@ -460,7 +461,6 @@ def _absolute(value: Any, base: Path) -> Any:
 
 def write_extended(d: "Diagnosis", models: Sequence[TrialModel], output: Path,
                    solver_overrides: Sequence[str]) -> list[Path]:
-    from .switched import candidate_sets
     folder = output / "extended"
     folder.mkdir(parents=True, exist_ok=True)
     written = []
