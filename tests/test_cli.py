@@ -66,12 +66,16 @@ def test_ctrl_c_leaves_a_valid_partial_file(tmp_path):
     proc = subprocess.Popen([*command, "run", "long.yaml", "-o", "long.h5", "--quiet"],
                             cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (tmp_path / "long.h5").exists():
-        time.sleep(0.1)
-    time.sleep(2.0)  # a couple of flushes
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not (tmp_path / "long.h5").exists():
+            time.sleep(0.1)
+        time.sleep(2.0)  # a couple of flushes
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:            # a run of 10⁵ s must not outlive a test that failed
+        if proc.poll() is None:
+            proc.kill()
     assert proc.returncode == 130, err
     assert "interrupted" in err
     with h5py.File(tmp_path / "long.h5") as f:

@@ -154,7 +154,7 @@ def test_sphere_on_plane_matches_elastic_foundation(law, plane_field, fine_ball,
             F = np.pi * K * R_BALL * delta ** 2 / h
         else:
             F = 2 * np.pi * R_BALL * K * ((h - delta) * np.log(1 - delta / h) + delta)
-        record_property(f"{law}_F_{delta*1e3:.1f}mm", (r.force[2], F))
+        record_property(f"{law}_F_{delta*1e3:.1f}mm", (float(r.force[2]), float(F)))
         print(f"\n{law} δ={delta*1e3:.1f} mm: F = {r.force[2]:.2f} N, analytic {F:.2f} N "
               f"({r.force[2]/F - 1:+.2%}); area {r.area*1e6:.2f} mm², "
               f"analytic {2*np.pi*R_BALL*delta*1e6:.2f} mm²")
@@ -253,7 +253,7 @@ def test_sphere_in_conforming_seat(seat, law, record_property):
     print(f"\nseat {law}: F = {r.force[2]:.1f} N, exact {exact:.1f} N ({r.force[2]/exact-1:+.2%}), "
           f"first-order linear {first:.1f} N; area {r.area*1e6:.0f} mm², "
           f"{r.contact_faces.size} faces, max depth {r.max_depth*1e3:.3f} mm")
-    record_property(f"seat_{law}", (r.force[2], exact))
+    record_property(f"seat_{law}", (float(r.force[2]), float(exact)))
     assert r.force[2] == pytest.approx(exact, rel=0.02)
     assert np.hypot(r.force[0], r.force[1]) < 1e-3 * r.force[2]
     if law == "linear":
