@@ -134,7 +134,7 @@ def test_a_torn_acl_is_named_sized_and_gains_on_the_holdout(tmp_path, monkeypatc
     # a holdout the extended model cannot run: the rest is kept, the holdout says why
     from orchestrator import diagnose as D
     (tmp_path / "out2").mkdir()
-    shutil.copy(tmp_path / "out" / "evaluations.h5", tmp_path / "out2")
+    shutil.copy(alone / "evaluations.h5", tmp_path / "out2")   # with the proposal's menu
     real = D.Diagnoser._final_runs
     monkeypatch.setattr(D.Diagnoser, "_final_runs", lambda self, models, causes: (
         "RunFailed: run stopped at t = 3 s" if models is self.holdout_models
