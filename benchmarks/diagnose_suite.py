@@ -25,10 +25,7 @@ import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
-# this folder holds a scenarios.py that would shadow the scenarios package
-_HERE = Path(__file__).resolve().parent
-sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != _HERE]
-sys.path.insert(0, str(_HERE.parent / "tests"))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 import hidden_effects as H  # noqa: E402
 
 #: the speed figure's hidden cause: fixed, and strong enough to be found and fitted (a seed's

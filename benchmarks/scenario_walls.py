@@ -1,7 +1,7 @@
 """Wall time of every shipped scenario, full length, through FMUs (the user's path).
 
-    .venv/bin/python benchmarks/scenarios.py                 # all, once each (~15 min)
-    .venv/bin/python benchmarks/scenarios.py mlr_deep_knee_bend invivo_lunge --repeats 3
+    .venv/bin/python benchmarks/scenario_walls.py                 # all, once each (~15 min)
+    .venv/bin/python benchmarks/scenario_walls.py mlr_deep_knee_bend invivo_lunge --repeats 3
 
 Each run is a fresh ``kneecosim run`` process with a private FMU cache: the first run of a
 unit builds its FMU (a few seconds, included in that run's time).
