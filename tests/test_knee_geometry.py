@@ -1,7 +1,7 @@
 """The parametric knee geometry: valid meshes, published dimensions measured back from the
-generated meshes, contact at the neutral pose and in flexion, soft-tissue lengths, and the two
-TKA patellar buttons. Every published value a test checks against is cited next to it (and in
-``natural_dimensions.SOURCES`` / ``tka.SOURCES``)."""
+generated meshes, contact at the neutral pose and in flexion, soft-tissue lengths (the TKA
+components: ``test_tka_geometry``). Every published value a test checks against is cited
+next to it (and in ``natural_dimensions.SOURCES`` / ``tka.SOURCES``)."""
 from __future__ import annotations
 
 import math
@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import trimesh
+from knee_geometry_probes import MM, femur, measure_trochlea, psi_of, section, signed_gaps
 
 from units.knee import ligaments
 from units.knee.geometry import natural as nat
@@ -22,7 +23,6 @@ from units.knee.geometry.femur_shape import FemurSpec
 from units.knee.geometry.meshes import fit_circle, to_trimesh
 from units.knee.model import KneeModel, Surface
 
-MM = 1e-3
 RES = 1.5e-3
 
 
@@ -54,37 +54,6 @@ def rot_z(angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
     T[:2, :2] = [[c, -s], [s, c]]
     return T
-
-
-def signed_gaps(cast: Surface, T_cast: np.ndarray, target: Surface) -> np.ndarray:
-    """Signed distance (m) of casting triangle centres from the target sheet, along the
-    target's normal at the closest point: > 0 gap, < 0 overlap. Only centres that project
-    onto the target along its normal count: beyond an open sheet's boundary the closest point
-    is on the rim and the sign means nothing (such a centre has no opposing surface)."""
-    tm = to_trimesh(target)
-    cm = to_trimesh(cast, T_cast)
-    c = cm.triangles_center
-    q, _, tid = trimesh.proximity.closest_point(tm, c)
-    v = c - q
-    n = tm.face_normals[tid]
-    d = np.einsum("ij,ij->i", v, n)
-    projected = np.linalg.norm(np.cross(v, n), axis=1) <= 0.1 * np.abs(d) + 1e-7
-    return d[projected]
-
-
-def section(surface: Surface, origin, normal) -> np.ndarray:
-    s = to_trimesh(surface).section(plane_origin=origin, plane_normal=normal)
-    assert s is not None, f"no section of {surface.name} at {origin}"
-    return np.asarray(s.vertices)
-
-
-def psi_of(p: np.ndarray) -> np.ndarray:
-    """Femoral angle of sagittal points about the flexion axis (from -y toward posterior)."""
-    return np.arctan2(-p[:, 0], -p[:, 1])
-
-
-def femur(model: KneeModel) -> Surface:
-    return model.contacts[0].target
 
 
 # -- meshes ------------------------------------------------------------------------------------
@@ -216,20 +185,6 @@ def test_femoral_ap_depth(knee):
     lo, hi = to_trimesh(femur(knee)).bounds[:, 0]
     depth = hi - lo
     assert abs(depth - 64.67 * MM) < 4.48 * MM and abs(depth - 61.1 * MM) < 2 * 3.3 * MM
-
-
-def measure_trochlea(surface: Surface, y: float, z_groove: float) -> tuple[float, float]:
-    p = section(surface, [0, y, 0], [0, 1, 0])
-    p = p[p[:, 0] > 20 * MM]
-    u, x = p[:, 2] - z_groove, p[:, 0]
-    lat = (u > 4 * MM) & (u < 14 * MM)
-    med = (u < -4 * MM) & (u > -11 * MM)
-    sl = np.polyfit(u[lat], x[lat], 1)[0]
-    sm = np.polyfit(u[med], x[med], 1)[0]
-    sulcus = 180.0 - math.degrees(math.atan(sl)) - math.degrees(math.atan(-sm))
-    floor = x[np.abs(u) < 2 * MM].min()
-    depth = 0.5 * (x[u > 0].max() + x[u < 0].max()) - floor
-    return sulcus, depth
 
 
 def test_trochlear_sulcus_angle_and_depth(knee, femur_spec):
@@ -494,91 +449,6 @@ def test_bodies_frames_and_neutral_poses(knee):
         assert pair.casting.thickness == pair.target.thickness == 3e-3   # Lenhart 2015
         assert pair.law == "nonlinear"
     assert knee.side == "right" and knee.citations
-
-
-# -- TKA ---------------------------------------------------------------------------------------
-
-def button(model: KneeModel) -> Surface:
-    return {c.name: c for c in model.contacts}["pf"].casting
-
-
-def test_tka_variants_build_and_seat(tka_models, knee):
-    for design, m in tka_models.items():
-        assert {c.name for c in m.contacts} == {"tf_medial", "tf_lateral", "pf"}
-        bundles = {f.bundle for f in m.fibers}
-        assert "ACLam" not in bundles and "ACLpl" not in bundles      # CR: ACL resected
-        assert {"PCLal", "PCLpm", "MCL", "LCL", "MPFL", "LPFL", "patellar_tendon"} <= bundles
-        for pair in m.contacts:
-            assert pair.youngs_modulus == 46.3e6 and pair.poissons_ratio == 0.46
-            assert pair.casting.thickness + pair.target.thickness == pytest.approx(5e-3)
-            g = signed_gaps(pair.casting, m.neutral[pair.casting.body], pair.target)
-            # seated on a denser sampling; the 1.5 mm chords of two conforming dishes leave
-            # up to ~0.1 mm
-            assert -0.1 * MM < g.min() < 0.25 * MM, (design, pair.name, g.min())
-        # same bones, same neutral poses and landmarks as the natural knee
-        for body in ("tibia", "patella"):
-            assert np.allclose(m.neutral[body], knee.neutral[body])
-    with pytest.raises(ValueError):
-        tka_knee("flat")
-
-
-def test_tka_femoral_j_curve(tka_models):
-    """Multi-radius J-curve measured from the Grand Challenge DM component (distal 36.5,
-    posterior 26.5, posterior-superior 18 mm)."""
-    f = femur(tka_models["dome"])
-    spec = tka.tka_femur_spec()
-    p = section(f, [0, 0, spec.condyles[0].z], [0, 0, 1])[:, :2]
-    psi = np.degrees(psi_of(p))
-    for (lo, hi), r in (((-25, 12), tka.FEMORAL_RADII[2]), ((25, 75), tka.FEMORAL_RADII[1]),
-                        ((85, 130), tka.FEMORAL_RADII[0])):
-        _, rr, _ = fit_circle(p[(psi > lo) & (psi < hi)])
-        assert abs(rr - r) < 0.5 * MM, (lo, hi, rr)
-    sulcus, _ = measure_trochlea(f, 15 * MM, spec.trochlea.z)
-    assert abs(sulcus - math.degrees(tka.FEMORAL_SULCUS_ANGLE)) < 2.0
-
-
-def test_patellar_buttons_dome_vs_anatomic(tka_models):
-    """Ali 2017 Ch5: medialized dome (a spherical dome whose apex is medial of centre) vs
-    medialized anatomic (a medial ridge with a larger lateral facet)."""
-    centre_z = 0.0                                   # button outline centre (patella frame)
-    dome = button(tka_models["dome"]).vertices
-    # sphere fit: the dome is a sphere, its apex on the sphere's axis along x
-    A = np.c_[2 * dome, np.ones(len(dome))]
-    sol = np.linalg.lstsq(A, (dome ** 2).sum(axis=1), rcond=None)[0]
-    centre = sol[:3]
-    radius = math.sqrt(sol[3] + centre @ centre)
-    residual = np.abs(np.linalg.norm(dome - centre, axis=1) - radius)
-    assert residual.max() < 0.01 * MM                          # rotationally symmetric
-    assert radius == pytest.approx(tka.DOME_RADIUS, abs=0.05 * MM)
-    apex = centre - np.array([radius, 0.0, 0.0])
-    assert apex[2] - centre_z == pytest.approx(-tka.MEDIALIZATION, abs=0.1 * MM)
-    assert np.ptp(dome[:, 1]) == pytest.approx(tka.BUTTON_DIAMETER, abs=0.1 * MM)
-
-    anat = button(tka_models["anatomic"])
-    v = anat.vertices
-    # ridge: vertex of a local quadratic across the rounded ridge (x(y, z) near the peak)
-    p0 = v[np.argmin(v[:, 0])]
-    near = (np.abs(v[:, 1] - p0[1]) < 4 * MM) & (np.abs(v[:, 2] - p0[2]) < 3 * MM)
-    dy, dz = v[near, 1] - p0[1], v[near, 2] - p0[2]
-    coef = np.linalg.lstsq(np.c_[np.ones(near.sum()), dy, dz, dy * dy, dz * dz, dy * dz],
-                           v[near, 0], rcond=None)[0]
-    ridge_z = p0[2] - coef[2] / (2 * coef[4])
-    ridge = np.array([0.0, 0.0, ridge_z])
-    assert ridge_z - centre_z == pytest.approx(-tka.MEDIALIZATION, abs=0.2 * MM)
-    lat = v[:, 2] > ridge_z + 6 * MM
-    med = v[:, 2] < ridge_z - 6 * MM
-    slope_lat = np.polyfit(v[lat, 2], v[lat, 0], 1)[0]
-    slope_med = np.polyfit(v[med, 2], v[med, 0], 1)[0]
-    assert 0 < slope_lat < -slope_med                 # lateral facet flatter (and larger)
-    # not rotationally symmetric about its peak: equal distance, different height
-    rho = np.hypot(v[:, 1] - ridge[1], v[:, 2] - ridge[2])
-    ring = np.abs(rho - 12 * MM) < 0.8 * MM
-    assert np.ptp(v[ring, 0]) > 1.0 * MM
-    m = to_trimesh(anat)
-    c = m.triangles_center
-    assert m.area_faces[c[:, 2] > ridge[2]].sum() > 1.1 * m.area_faces[c[:, 2] < ridge[2]].sum()
-    # along the ridge (superior-inferior) the anatomic surface is convex, across it ridged
-    assert np.ptp(dome[:, 0]) > 5 * MM and np.ptp(v[:, 0]) > 5 * MM
 
 
 # -- sources, export --------------------------------------------------------------------------
