@@ -431,7 +431,7 @@ def section_scaling(unit, snapshots, resolutions, number: int) -> None:
     mb = unit.mb
     for res in resolutions:
         start = time.perf_counter()
-        km = build_model("natural", res)
+        build_model("natural", res)          # the geometry alone, timed
         t_geom = time.perf_counter() - start
         other = knee_from_scenario({"resolution": res})
         with fresh_fields():            # the contact pairs' fields are built at initialize
