@@ -5,18 +5,22 @@ the misfit's least (a point better by the level that ends an interval) starts th
 from that point, whose intervals are checked and profiled in turn, ``ROUNDS`` times at most
 (measured, seed 2 of the thigh-calf family: its fit at χ² 23.4 where the truth gives 19.3,
 both intervals missing the truth and flagged; profiled and fitted again, χ² 17.4, both
-intervals holding it).
+intervals holding it). Last, each strength's range is scanned (``range_scan``): a second
+valley within the level is reported, a point better than the fit by the level starts the
+fit again from there, once.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
 import numpy as np
+from scipy import stats
 
 from .fitting import Fit, Problem, fit, setting, strengths
 from .interval_check import check
 from .profile_likelihood import Profile, Profiles, profiles
+from .range_scan import scan
 
 #: rounds of checking and profiling, each after a profile found the fit short of the least
 ROUNDS = 2
@@ -34,13 +38,54 @@ class Settled:
     profiled: dict[str, dict[str, Profile]]
     #: (χ² of the fit, χ² of the better point its profiles led to), where they found one
     moved: tuple[float, float] | None = None
+    #: per cause id, per strength: its range scanned (``range_scan.scan``)
+    scanned: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: (χ² of the fit, χ² of the fit again from the better point the scan found)
+    scan_moved: tuple[float, float] | None = None
 
 
 def settle(causes: list[Fit], problem: Problem, run: Run, by_id: dict[str, Any]) -> Settled:
-    """The causes' intervals checked and, where not borne out, profiled; ``run`` evaluates
-    settings on the fit trials (``Diagnoser._fit_runs``), ``by_id`` the candidates' scores
-    (a refit's signatures)."""
+    """The causes' intervals checked and, where not borne out, profiled, then their ranges
+    scanned; ``run`` evaluates settings on the fit trials (``Diagnoser._fit_runs``),
+    ``by_id`` the candidates' scores (a refit's signatures)."""
     dof = problem.n - sum(c.k for c in causes)
+    out = _rounds(causes, dof, problem, run, by_id)
+    out.scanned, better = scan_ranges(out.causes, dof, problem, run)
+    if better is not None:
+        again = refit_from(out.causes, better, problem, run, by_id)
+        if again is not None and again[-1].chi2 < out.causes[-1].chi2:
+            before = out.causes[-1].chi2
+            out = _rounds(again, dof, problem, run, by_id)
+            out.scanned, _ = scan_ranges(out.causes, dof, problem, run)
+            out.scan_moved = (before, out.causes[-1].chi2)
+    return out
+
+
+def scan_ranges(causes: Sequence[Fit], dof: int, problem: Problem, run: Run
+                ) -> tuple[dict[str, dict[str, Any]], np.ndarray | None]:
+    """The causes' strengths' ranges scanned, the runs in one batch: per cause id, per
+    strength, and the grid point of least χ² where it beats the fit by the level."""
+    names, lo, hi = strengths(causes)
+    values, chi2 = _values(causes), causes[-1].chi2
+    level = float(stats.chi2.ppf(0.95, 1)) * max(1.0, chi2 / max(1, dof))
+
+    def evaluate(points: list[np.ndarray]) -> list[float]:
+        return [problem.chi2(r) for r in run([setting(names, p) for p in points])]
+    rows = scan(values, lo, hi, chi2, level, evaluate)
+    best = None
+    for j, row in enumerate(rows):
+        if row["better"] is not None:
+            d = min(d for d in row["delta_chi2"] if d is not None)
+            if best is None or d < best[0]:
+                point = values.copy()
+                point[j] = row["better"]
+                best = (d, point)
+    return _by_cause(names, enumerate(rows)), None if best is None else best[1]
+
+
+def _rounds(causes: list[Fit], dof: int, problem: Problem, run: Run, by_id: dict[str, Any]
+            ) -> Settled:
+    """Checking and profiling, fitting again where a profile found the fit short."""
     first = causes[-1].chi2
     out = Settled(causes, {}, {})
     for rnd in range(1, ROUNDS + 1):

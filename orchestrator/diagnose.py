@@ -161,6 +161,10 @@ class Diagnosis:
     profiles: dict[str, dict[str, Profile]] = field(default_factory=dict)
     #: (χ² of the fit, χ² of the better point its profiles found) where they found one
     profile_moved: tuple[float, float] | None = None
+    #: per cause, per strength: its range scanned for a second valley (``range_scan``)
+    range_scan: dict[str, dict[str, Any]] = field(default_factory=dict)
+    #: (χ² of the fit, χ² of the fit again from a better point the scan found)
+    scan_moved: tuple[float, float] | None = None
     #: the fit checked, and perhaps corrected, under the explicit knee (``solver_gap``)
     solver_gap: Gap | None = None
     #: per held-out trial judged under the explicit knee, the overrides that solve it so
@@ -317,6 +321,7 @@ class Diagnoser:
             holdout_proposal=proposal, batches=self.ev.batches,
             solver_resolution=resolution, interval_check=settled.checked,
             profiles=settled.profiled, profile_moved=settled.moved, solver_gap=gap,
+            range_scan=settled.scanned, scan_moved=settled.scan_moved,
             trial_overrides=judged.overrides if judged is not None else {})
 
     def judge_holdout(self, causes: Sequence[Fit], before: list, after: list

@@ -56,7 +56,8 @@ def _separation(entry: dict[str, Any]) -> str:
 
 
 def _parameters(fit: "Fit", phi: float, checked: dict[str, Any] | None = None,
-                profiled: dict[str, "Profile"] | None = None) -> dict[str, Any]:
+                profiled: dict[str, "Profile"] | None = None,
+                scanned: dict[str, Any] | None = None) -> dict[str, Any]:
     """Each strength's value and 95 % interval: its profile's where the check did not bear
     the Jacobian's out and the profile closed it (``ci95_method``), the Jacobian's else."""
     out = {}
@@ -71,7 +72,8 @@ def _parameters(fit: "Fit", phi: float, checked: dict[str, Any] | None = None,
                        "ci95": jacobian, "ci95_method": "jacobian",
                        "range": [lo, hi],
                        "at_bound": bool(min(value - lo, hi - value) <= AT_BOUND * (hi - lo)),
-                       "ci95_check": (checked or {}).get(s.name)}
+                       "ci95_check": (checked or {}).get(s.name),
+                       "range_scan": (scanned or {}).get(s.name)}
         if prof is not None:
             out[s.name]["profile"] = {"ci95": None if prof.ci95 is None else list(prof.ci95),
                                       "open": list(prof.open), "level": prof.level,
@@ -117,6 +119,34 @@ def _interval_lines(causes: Sequence[dict[str, Any]],
         lines.append("Their intervals are the profile's (each strength stepped away from the "
                      "fit, the others fitted again at every step; Raue et al. 2009): "
                      + "; ".join(_profiled(cid, k, v) for cid, k, v in profiled) + ".")
+    return lines
+
+
+def _scan_lines(causes: Sequence[dict[str, Any]],
+                moved: tuple[float, float] | None = None) -> list[str]:
+    """What scanning each strength's range (``range_scan``) found."""
+    rows = [(c["id"], k, v["range_scan"]) for c in causes
+            for k, v in c["parameters"].items() if v.get("range_scan")]
+    if not rows:
+        return []
+    lines = []
+    if moved is not None:
+        lines.append(f"\nScanning the strengths' ranges found a point better than the fit "
+                     f"by more than the level; fitted again from it (χ² {moved[0]:.1f} → "
+                     f"{moved[1]:.1f}), the values above are that fit's.")
+    second = [(cid, k, scan) for cid, k, scan in rows if scan["second_valley"] is not None]
+    if second:
+        text = "; ".join(f"{cid} {k} near {scan['second_valley']['value']:.3g} (Δχ² "
+                         f"{scan['second_valley']['delta_chi2']:.2f})"
+                         for cid, k, scan in second)
+        lines.append(f"\n**A second valley**: across the range (the other strengths at the "
+                     f"fit) the misfit comes within the level ({second[0][2]['level']:.2f}) "
+                     f"of the fit again at {text}, beyond a rise past it: the 95 % set is not "
+                     "the one interval given, and these data do not tell the two apart.")
+    else:
+        lines.append(f"\nScanned over each strength's range ({len(rows[0][2]['values'])} "
+                     "values, the other strengths at the fit): no second region fits within "
+                     "the level.")
     return lines
 
 
@@ -250,7 +280,8 @@ def as_json(d: "Diagnosis", solver_overrides: Sequence[str]) -> dict[str, Any]:
         "causes": [{"id": c.candidate.id, "family": c.candidate.family,
                     "target": c.candidate.target,
                     "parameters": _parameters(c, d.phi, d.interval_check.get(c.candidate.id),
-                                              d.profiles.get(c.candidate.id))}
+                                              d.profiles.get(c.candidate.id),
+                                              d.range_scan.get(c.candidate.id))}
                    for c in d.causes],
         "ambiguous_with": d.ambiguous_with,
         "separating_trials": d.separating,
@@ -308,6 +339,7 @@ def _markdown(d: "Diagnosis", doc: dict[str, Any], study: "Study", figures: list
                      "variance factor, at least 1); they do not hold the model's own error "
                      "(its solver's, its geometry's), which can move a value by more.")
         lines += _interval_lines(doc["causes"], d.profile_moved)
+        lines += _scan_lines(doc["causes"], d.scan_moved)
         lines += _gap_lines(doc["solver_gap"])
         if doc["fit"]["misfit_left"]:
             lines.append(f"\nWith the cause, the fit still leaves "

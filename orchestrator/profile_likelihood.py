@@ -14,7 +14,7 @@ half-widths out) is crossed in a few steps.
 A profile that finds a point better than the fit by more than the level means the fit
 stopped short of the misfit's least (``Profiles.short``): the diagnosis fits again from that
 point and profiles there. Each side ends at the first crossing: a second valley beyond it
-is not seen (a profile is local, as the fit is).
+is not seen here (a profile is local, as the fit is); ``range_scan`` looks across the range.
 
 The steps of every profiled strength and side run in lockstep, each step's runs (the point
 and its finite-difference columns) of all of them one batch, so the pool stays full.

@@ -1,5 +1,6 @@
 """``kneecosim diagnose``: the method on data with a cause hidden in them, and a study whose
-channel its scenario lacks refused before any run (the measured files: ``test_measured``).
+channel its scenario lacks refused before any run (the measured files: ``test_measured``;
+the causes' intervals: ``test_cause_intervals``).
 
 Honest twins, as issue 13 asks: the data are synthesized by the *explicit* knee (numerical
 damping 5 /s instead of the diagnosis's quasi-static solution, Optotrak-level noise, its own
@@ -18,6 +19,7 @@ import hidden_effects as H
 import numpy as np
 import pytest
 import yaml
+from analytic_causes import analytic, tone
 
 from orchestrator.diagnose import diagnose
 from orchestrator.run import run_scenario
@@ -343,46 +345,9 @@ def test_the_seeded_cases_data_are_made_under_drawn_nuisance_settings(tmp_path, 
     assert not any(k in t["set"] for t in diagnosed["trials"] for k in H.NUISANCE)
 
 
-
-def _analytic(slope: float):
-    """y = amplitude·exp(−rate·t) + slope·t at σ = 0.01, two causes of it (the rate has no
-    signature at zero amplitude) and a third that is not: the pieces a fit takes."""
-    from types import SimpleNamespace as NS
-
-    from orchestrator.diagnosis_statistics import Score
-    t = np.linspace(0.0, 1.0, 40)
-    sigma = 0.01
-    decay = NS(id="decay", strengths=[NS(name="amplitude", range=(0.0, 2.0), unit="1"),
-                                      NS(name="rate", range=(0.0, 5.0), unit="1/s")])
-    line = NS(id="line", strengths=[NS(name="slope", range=(-1.0, 1.0))])
-    wave = NS(id="wave", strengths=[NS(name="size", range=(-1.0, 1.0))])
-
-    def model(setting):
-        v = {c.id: values for c, values in setting}
-        return (v.get("decay", {}).get("amplitude", 0.0)
-                * np.exp(-v.get("decay", {}).get("rate", 0.0) * t)
-                + v.get("line", {}).get("slope", 0.0) * t
-                + v.get("wave", {}).get("size", 0.0) * np.sin(6 * np.pi * t))
-
-    truth = {"amplitude": 0.8, "rate": 2.0, "slope": slope}
-    y = model([(decay, {"amplitude": 0.8, "rate": 2.0}), (line, {"slope": slope})])
-    problem = NS(n=t.size, s=np.full(t.size, sigma), vector=lambda runs: runs[0],
-                 residual=lambda runs: (y - runs[0]) / sigma)
-    scores = [Score(decay, np.column_stack([np.ones_like(t), 0 * t]) / sigma),
-              Score(line, t[:, None] / sigma),
-              Score(wave, np.sin(6 * np.pi * t)[:, None] / sigma)]
-    calls = []
-
-    def run(settings):
-        calls.append(len(settings))
-        return [[model(s)] for s in settings]
-    return NS(t=t, sigma=sigma, decay=decay, line=line, truth=truth, problem=problem,
-              r0=y / sigma, scores=scores, run=run, calls=calls)
-
-
 def test_the_fit_recovers_an_analytic_model_alone_and_jointly_with_a_second_cause():
     from orchestrator.fitting import fit
-    a = _analytic(slope=-0.3)
+    a = analytic(slope=-0.3)
     alone, joint = fit([a.scores[:1], a.scores[:2]], a.r0, a.problem, a.run)
     # both groups' points and columns ran in one batch an iteration: (3 + 4) × 2 starts
     assert a.calls[0] == 14
@@ -403,7 +368,7 @@ def test_the_fit_recovers_an_analytic_model_alone_and_jointly_with_a_second_caus
 def test_a_second_cause_is_added_only_when_what_the_first_leaves_holds_it(monkeypatch, slope):
     from orchestrator import diagnose as D
     from orchestrator.fitting import fit
-    a = _analytic(slope)
+    a = analytic(slope)
     best = fit([a.scores[:1]], a.r0, a.problem, a.run)[0]
     diagnoser = D.Diagnoser.__new__(D.Diagnoser)
     diagnoser.problem = a.problem
@@ -420,38 +385,10 @@ def test_a_second_cause_is_added_only_when_what_the_first_leaves_holds_it(monkey
     assert best.jacobian is second.jacobian and best.column == 0
 
 
-def _tone(pitch: float):
-    """y = sin(2π·pitch·t) at σ = 0.01, pitch in [0, 4]: a misfit with a minimum in each
-    period, where Levenberg-Marquardt from the linear start stops in the wrong one."""
-    from types import SimpleNamespace as NS
-
-    from orchestrator.diagnosis_statistics import Score
-    from orchestrator.fitting import Problem
-    t = np.linspace(0.0, 1.0, 60)
-    sigma = 0.01
-    tone = NS(id="tone", target="tone", strengths=[NS(name="pitch", range=(0.0, 4.0))])
-
-    def model(setting):
-        return sum((np.sin(2 * np.pi * v["pitch"] * t) for _, v in setting), 0 * t)
-
-    y = model([(tone, {"pitch": pitch})])
-    problem = NS(n=t.size, s=np.full(t.size, sigma), vector=lambda runs: runs[0],
-                 residual=lambda runs: (y - runs[0]) / sigma)
-    problem.chi2 = lambda runs: Problem.chi2(problem, runs)
-    score = Score(tone, (2 * np.pi * t)[:, None] / sigma)
-    score.p_adjusted = 0.0
-    calls = []
-
-    def run(settings):
-        calls.append(len(settings))
-        return [[model(s)] for s in settings]
-    return NS(n=t.size, problem=problem, score=score, r0=y / sigma, run=run, calls=calls)
-
-
 def test_a_fit_left_beyond_noise_starts_again_from_a_space_filling_design(monkeypatch):
     from orchestrator import diagnose as D
     from orchestrator.fitting import DESIGN_PER_STRENGTH, fit
-    a = _tone(3.1)
+    a = tone(3.1)
     stuck = fit([[a.score]], a.r0, a.problem, a.run)[0]
     assert stuck.chi2 > 100 * a.n                     # the premise: a wrong minimum
     diagnoser = D.Diagnoser.__new__(D.Diagnoser)
@@ -467,110 +404,9 @@ def test_a_fit_left_beyond_noise_starts_again_from_a_space_filling_design(monkey
     assert a.calls[:design_batch] == [4] * design_batch and set(a.calls[design_batch + 1:]) == {2}
     assert best.evaluations == sum(a.calls)
     # a fit within noise is not started again
-    b = _tone(0.3)
+    b = tone(0.3)
     diagnoser.problem, diagnoser._by_id = b.problem, {"tone": b.score}
     monkeypatch.setattr(D.Diagnoser, "_fit_runs", lambda self, settings: b.run(settings))
     near, = diagnoser.fit_ranked([b.score], b.r0)
     assert near.values["pitch"] == pytest.approx(0.3, abs=4e-3)
     assert DESIGN_PER_STRENGTH not in b.calls
-
-
-def test_an_interval_is_checked_on_the_misfit_at_its_ends():
-    from orchestrator.interval_check import check, ends
-    # a quadratic misfit of two correlated strengths: its covariance's intervals, ends on
-    # the linearized profile path, are exactly χ²(1)'s 95 % above the least
-    A = np.array([[4.0, 3.0], [3.0, 9.0]])
-    x0, lo, hi = np.array([0.3, -0.2]), np.array([-5.0, -5.0]), np.array([5.0, 5.0])
-
-    def evaluate(points, curvature=1.0):
-        return [7.0 + curvature * float((p - x0) @ A @ (p - x0)) for p in points]
-    cov = np.linalg.inv(A)
-    rows = check(x0, cov, lo, hi, 7.0, 1.0, evaluate)
-    for row in rows:
-        assert row["delta_chi2"] == pytest.approx([3.8415, 3.8415], rel=1e-4)
-        assert row["holds"] and not row["better"]
-    # the residual variance factor widens the expected rise with the interval
-    rows = check(x0, 2.0 * cov, lo, hi, 7.0, 2.0, evaluate)
-    assert [r["delta_chi2"][0] / r["expected"] for r in rows] == pytest.approx([1, 1], rel=1e-4)
-    # a misfit five times steeper than the Jacobian says (a jump within the interval), or
-    # one that falls off from the fit, is not borne out
-    steep = check(x0, cov, lo, hi, 7.0, 1.0, lambda pts: evaluate(pts, 5.0))
-    assert not any(r["holds"] for r in steep)
-    falls = check(x0, cov, lo, hi, 7.0, 1.0, lambda pts: evaluate(pts, -2.0))
-    assert all(r["better"] and not r["holds"] for r in falls)
-    # an interval cut at its range's bound: that end is where the range ends, not judged
-    (_, _, low, cut), *_ = ends(x0, cov, np.array([0.0, -5.0]), hi)
-    assert cut and low[0] == 0.0
-    one = check(x0, cov, np.array([0.0, -5.0]), hi, 7.0, 1.0, evaluate)[0]
-    assert one["cut"] == [True, False] and one["holds"]
-
-
-def test_an_interval_the_misfit_does_not_bear_out_is_profiled_and_a_better_point_taken(
-        monkeypatch, tmp_path):
-    from orchestrator import cause_intervals as I
-    from orchestrator.diagnosis_report import _interval_lines, _parameters, _profile_figure
-    from orchestrator.fitting import Fit
-    a = _analytic(slope=0.0)
-    # a fit stopped short of the least (as at a jump of the knee), its amplitude flagged
-    x = {"amplitude": 0.7, "rate": 2.4}
-    runs = a.run([[(a.decay, x)]])[0]
-    r = a.problem.residual(runs)
-    h = 1e-6
-    J = np.column_stack([(r - a.problem.residual(a.run([[(a.decay, {**x, k: x[k] + h})]])[0]))
-                         / h for k in ("amplitude", "rate")])
-    stuck = Fit(a.decay, dict(x), float(r @ r), J, r, column=0, values_by_id={"decay": x})
-    flagged = {"amplitude": {"holds": False}, "rate": {"holds": True}}
-    checks = iter([{"decay": flagged}, {"decay": {**flagged, "rate": {"holds": False}}}])
-    monkeypatch.setattr(I, "check_intervals", lambda causes, phi, problem, run: next(checks))
-    settled = I.settle([stuck], a.problem, a.run, {s.candidate.id: s for s in a.scores})
-    (cause,), checked, profiled = settled.causes, settled.checked, settled.profiled
-    # the profile found the fit short; fitted again from its best point, to the least (the
-    # data are noise-free: χ² there is 0, noise's would be 40); both intervals flagged there
-    # and profiled
-    assert settled.moved[0] == stuck.chi2 > 1e3 > 0.1 > settled.moved[1]
-    assert cause is not stuck and cause.chi2 == settled.moved[1]
-    assert cause.values == pytest.approx({"amplitude": 0.8, "rate": 2.0}, rel=1e-3)
-    assert set(profiled["decay"]) == {"amplitude", "rate"}
-    # the linearized model's intervals at the truth, which a profile of this smooth
-    # misfit reproduces
-    t = a.t
-    Jt = np.column_stack([np.exp(-2.0 * t), -0.8 * t * np.exp(-2.0 * t)]) / a.sigma
-    C = np.linalg.inv(Jt.T @ Jt)
-    params = _parameters(cause, 1.0, checked["decay"], profiled["decay"])
-    for j, name in enumerate(("amplitude", "rate")):
-        p = params[name]
-        half = 1.96 * np.sqrt(C[j, j])
-        assert p["ci95_method"] == "profile" and p["profile"]["open"] == [None, None]
-        assert p["ci95"] == pytest.approx([p["value"] - half, p["value"] + half], rel=0.01)
-    doc = [{"id": "decay", "parameters": {k: {**v, "ci95_check": {
-        "holds": k == "rate", "delta_chi2": [1.0, 30.0], "expected": 3.84, "better": False}}
-        for k, v in params.items()}}]
-    text = "\n".join(_interval_lines(doc, settled.moved))
-    assert "better point than the fit" in text and "Raue et al. 2009" in text
-    assert _profile_figure({"causes": doc}, tmp_path) == ["profiles.png"]
-    assert (tmp_path / "profiles.png").stat().st_size > 0
-
-
-def test_a_joint_fit_of_two_causes_is_profiled_over_both_causes_strengths(monkeypatch):
-    from orchestrator import cause_intervals as I
-    from orchestrator.fitting import fit
-    a = _analytic(slope=-0.3)
-    best, = fit([a.scores[:1]], a.r0, a.problem, a.run)
-    joint, = fit([a.scores[:2]], a.r0, a.problem, a.run)
-    best.values, best.jacobian, best.column = joint.values_by_id["decay"], joint.jacobian, 0
-    # the slope flagged: its profile is taken with the decay's two strengths refitted
-    flagged = {"decay": {"amplitude": {"holds": True}, "rate": {"holds": True}},
-               "line": {"slope": {"holds": False}}}
-    monkeypatch.setattr(I, "check_intervals", lambda causes, phi, problem, run: flagged)
-    settled = I.settle([best, joint], a.problem, a.run,
-                       {s.candidate.id: s for s in a.scores})
-    assert settled.moved is None and settled.causes == [best, joint]
-    assert set(settled.profiled) == {"line"}
-    prof = settled.profiled["line"]["slope"]
-    # the linearized model's interval of the slope, the decay's strengths free
-    t, A, k = a.t, a.truth["amplitude"], a.truth["rate"]
-    J = np.column_stack([np.exp(-k * t), -A * t * np.exp(-k * t), t]) / a.sigma
-    half = 1.96 * np.sqrt(np.linalg.inv(J.T @ J)[2, 2])
-    slope = joint.values["slope"]
-    assert prof.ci95 == pytest.approx((slope - half, slope + half), rel=0.02)
-    assert prof.open == (None, None)
