@@ -67,3 +67,13 @@ def test_a_failed_run_is_neither_a_rise_nor_a_valley():
                 evaluator(two_valleys(1.0), failing=rise)[0])
     assert [d is None for d in rows[0]["delta_chi2"]] == [round(v, 9) in rise for v in grid]
     assert rows[0]["second_valley"] is None
+
+
+def test_the_report_names_the_second_valley_and_what_it_means():
+    from orchestrator.diagnosis_report import _scan_lines
+    rows = scan(np.array([0.2, 0.0]), LO, HI, 10.0, LEVEL, evaluator(two_valleys(1.0))[0])
+    doc = [{"id": "tone", "parameters": {"x": {"range_scan": rows[0]},
+                                         "y": {"range_scan": rows[1]}}}]
+    (text,) = _scan_lines(doc)
+    assert "**A second valley**" in text and "tone x near 0.857 (Δχ² 1.00)" in text
+    assert "tone y" not in text and "not the one interval given" in text
